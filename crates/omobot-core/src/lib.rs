@@ -1,0 +1,21 @@
+//! Pure geometry and shared types for omobot: pinhole cameras, the plane-induced homography of the
+//! Omobot paper, the robot→human viewpoint sampler, LiDAR range bounds and the person/keypoint types
+//! that the vision, mission and alert crates exchange. No I/O happens here: parsers take text.
+//!
+//! # Frames and conventions
+//! - Camera (optical) frame: x right, y down, z forward, metres. Pixel coordinates have their origin
+//!   at the centre of the top-left pixel (OpenCV/ROS convention), u right, v down.
+//! - Robot frame (`base_link`): x forward, y left, z up; yaw is counter-clockwise about z.
+//! - Angles are radians, distances metres, unless a name says otherwise.
+
+pub mod camera;
+pub mod homography;
+pub mod person;
+pub mod scan;
+pub mod viewpoint;
+
+pub use camera::{CameraError, Distortion, PinholeCamera};
+pub use homography::{Homography, plane_induced_homography};
+pub use person::{BoxXyxy, COCO_KEYPOINT_NAMES, Keypoint, KeypointIndex, NUM_KEYPOINTS, Person, SKELETON};
+pub use scan::{LaserScan, RangeBounds, range_bounds_in_fov};
+pub use viewpoint::{ViewSample, ViewpointConfig, ViewpointError, VirtualPitch, sample_views, viewpoint_homography};

@@ -1,0 +1,148 @@
+//! Detected persons: boxes, COCO-17 keypoints and the skeleton used for drawing.
+
+use serde::{Deserialize, Serialize};
+
+/// Number of COCO keypoints.
+pub const NUM_KEYPOINTS: usize = 17;
+
+/// Keypoint names in COCO-17 order.
+pub const COCO_KEYPOINT_NAMES: [&str; NUM_KEYPOINTS] = [
+    "nose",
+    "left_eye",
+    "right_eye",
+    "left_ear",
+    "right_ear",
+    "left_shoulder",
+    "right_shoulder",
+    "left_elbow",
+    "right_elbow",
+    "left_wrist",
+    "right_wrist",
+    "left_hip",
+    "right_hip",
+    "left_knee",
+    "right_knee",
+    "left_ankle",
+    "right_ankle",
+];
+
+/// Indices of the keypoints the fall rules use.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[repr(usize)]
+pub enum KeypointIndex {
+    /// Left shoulder.
+    LeftShoulder = 5,
+    /// Right shoulder.
+    RightShoulder = 6,
+    /// Left hip.
+    LeftHip = 11,
+    /// Right hip.
+    RightHip = 12,
+    /// Left ankle.
+    LeftAnkle = 15,
+    /// Right ankle.
+    RightAnkle = 16,
+}
+
+/// Limb pairs (COCO-17 indices) drawn as the skeleton, as in Ultralytics' plotting.
+pub const SKELETON: [(usize, usize); 19] = [
+    (15, 13),
+    (13, 11),
+    (16, 14),
+    (14, 12),
+    (11, 12),
+    (5, 11),
+    (6, 12),
+    (5, 6),
+    (5, 7),
+    (6, 8),
+    (7, 9),
+    (8, 10),
+    (1, 2),
+    (0, 1),
+    (0, 2),
+    (1, 3),
+    (2, 4),
+    (3, 5),
+    (4, 6),
+];
+
+/// An axis-aligned box in pixels, corners (x1, y1) top-left and (x2, y2) bottom-right.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
+pub struct BoxXyxy {
+    /// Left edge.
+    pub x1: f32,
+    /// Top edge.
+    pub y1: f32,
+    /// Right edge.
+    pub x2: f32,
+    /// Bottom edge.
+    pub y2: f32,
+}
+
+impl BoxXyxy {
+    /// Width, pixels (0 for an inverted box).
+    pub fn width(&self) -> f32 {
+        (self.x2 - self.x1).max(0.0)
+    }
+
+    /// Height, pixels (0 for an inverted box).
+    pub fn height(&self) -> f32 {
+        (self.y2 - self.y1).max(0.0)
+    }
+
+    /// Area, square pixels.
+    pub fn area(&self) -> f32 {
+        self.width() * self.height()
+    }
+
+    /// Intersection over union with another box (0 when both are empty).
+    ///
+    /// ```
+    /// use omobot_core::BoxXyxy;
+    /// let a = BoxXyxy { x1: 0.0, y1: 0.0, x2: 2.0, y2: 2.0 };
+    /// let b = BoxXyxy { x1: 1.0, y1: 0.0, x2: 3.0, y2: 2.0 };
+    /// assert!((a.iou(&b) - 1.0 / 3.0).abs() < 1e-6);
+    /// ```
+    pub fn iou(&self, other: &Self) -> f32 {
+        let iw = (self.x2.min(other.x2) - self.x1.max(other.x1)).max(0.0);
+        let ih = (self.y2.min(other.y2) - self.y1.max(other.y1)).max(0.0);
+        let inter = iw * ih;
+        let union = self.area() + other.area() - inter;
+        if union > 0.0 { inter / union } else { 0.0 }
+    }
+
+    /// As `[x1, y1, x2, y2]`.
+    pub fn to_array(&self) -> [f32; 4] {
+        [self.x1, self.y1, self.x2, self.y2]
+    }
+}
+
+/// One keypoint: position in pixels and the model's visibility score in [0, 1].
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
+pub struct Keypoint {
+    /// u, pixels.
+    pub x: f32,
+    /// v, pixels.
+    pub y: f32,
+    /// Visibility score.
+    pub score: f32,
+}
+
+/// A detected person.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Person {
+    /// Bounding box, pixels.
+    pub bbox: BoxXyxy,
+    /// Detection score in [0, 1].
+    pub score: f32,
+    /// The 17 COCO keypoints.
+    pub keypoints: [Keypoint; NUM_KEYPOINTS],
+}
+
+impl Person {
+    /// The keypoint at a named index.
+    pub fn keypoint(&self, index: KeypointIndex) -> Keypoint {
+        self.keypoints[index as usize]
+    }
+}
