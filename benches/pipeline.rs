@@ -15,7 +15,9 @@ fn stages(c: &mut Criterion) {
     c.bench_function("letterbox 1280x720 -> 640", |b| b.iter(|| fill_input(black_box(&img), None, &geom, &mut buf)));
     let cam = PinholeCamera::from_hfov(1.0352, img.width(), img.height()).unwrap_or_else(|_| unreachable!());
     if let Ok(view) = viewpoint_homography(&cam, &cam, &ViewpointConfig::default(), 2.5) {
-        c.bench_function("warp+letterbox 1280x720 -> 640", |b| b.iter(|| fill_input(black_box(&img), Some(&view.homography), &geom, &mut buf)));
+        c.bench_function("warp+letterbox 1280x720 -> 640", |b| {
+            b.iter(|| fill_input(black_box(&img), Some(&view.homography), &geom, &mut buf))
+        });
     }
     // A synthetic head with a few hundred candidates above threshold, like a crowded frame.
     let mut head = ndarray::Array2::<f32>::zeros((56, 8400));

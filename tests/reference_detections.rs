@@ -2,6 +2,8 @@
 //! persons, scores within 0.01 and boxes within 2 px, for ONNX Runtime and tract, for the static and
 //! the dynamic export.
 
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
 mod common;
 
 use omobot::vision::{BackendChoice, DetectConfig, PoseEstimator, load_rgb};
@@ -29,7 +31,8 @@ const ULTRALYTICS_SCORES: [(&str, &[f32]); 2] = [("bus.jpg", &[0.882, 0.881, 0.8
 
 fn check(backend: BackendChoice, model: &str) {
     let root = common::root();
-    let reference: Reference = serde_json::from_str(&std::fs::read_to_string(root.join("tests/fixtures/reference_detections.json")).unwrap()).unwrap();
+    let reference: Reference =
+        serde_json::from_str(&std::fs::read_to_string(root.join("tests/fixtures/reference_detections.json")).unwrap()).unwrap();
     let mut est = PoseEstimator::load(&root.join("models").join(model), backend, DetectConfig::default()).unwrap();
     for r in &reference.images {
         let img = load_rgb(&root.join("assets/images").join(&r.image)).unwrap();

@@ -7,7 +7,9 @@ use anyhow::{Context, bail};
 use clap::{Args, ValueEnum};
 use indicatif::{ProgressBar, ProgressStyle};
 use omobot_core::{LaserScan, PinholeCamera, ViewSample, ViewpointConfig, VirtualPitch, range_bounds_in_fov, sample_views};
-use omobot_vision::{BackendChoice, DecodeParams, DetectConfig, FallRules, PoseEstimator, Verdict, ViewSearch, annotate, load_rgb, save_png};
+use omobot_vision::{
+    BackendChoice, DecodeParams, DetectConfig, FallRules, PoseEstimator, Verdict, ViewSearch, annotate, load_rgb, save_png,
+};
 use serde::Serialize;
 
 use crate::model_path::resolve_model;
@@ -144,7 +146,13 @@ fn load_camera(path: &Path) -> anyhow::Result<PinholeCamera> {
 }
 
 /// Views for one image size: the calibrated camera rescaled to it, or the robot camera's field of view.
-fn views_for(args: &DetectArgs, camera: Option<&PinholeCamera>, width: u32, height: u32, range: (f64, f64)) -> anyhow::Result<Vec<ViewSample>> {
+fn views_for(
+    args: &DetectArgs,
+    camera: Option<&PinholeCamera>,
+    width: u32,
+    height: u32,
+    range: (f64, f64),
+) -> anyhow::Result<Vec<ViewSample>> {
     let cam = match camera {
         Some(c) => c.scaled_to(width, height)?,
         None => PinholeCamera::from_hfov(ROBOT_CAMERA_HFOV_RAD, width, height)?,
@@ -173,6 +181,12 @@ pub fn run(args: DetectArgs) -> anyhow::Result<ExitCode> {
     let rules = FallRules { keypoint_score_threshold: args.keypoint_score, verdict_score_threshold: args.verdict_score };
     let camera = args.camera.as_deref().map(load_camera).transpose()?;
     let range = if args.pov == Pov::Human { range_from(&args)? } else { (0.0, 0.0) };
+    if args.pov == Pov::Human && !(range.0.is_finite() && range.1.is_finite() && range.0 > 0.0 && range.0 <= range.1) {
+        bail!("person-plane range [{}, {}] m must satisfy 0 < MIN <= MAX", range.0, range.1);
+    }
+    if args.samples == 0 {
+        bail!("--samples must be at least 1");
+    }
     let search = match args.search {
         Search::Exhaustive => ViewSearch::Exhaustive,
         Search::Ranked => ViewSearch::Ranked { rank_input_size: args.rank_size },

@@ -110,7 +110,7 @@ mod tests {
     proptest! {
         #[test]
         fn bounds_contain_only_valid_points(ranges in proptest::collection::vec(proptest::num::f64::ANY, 0..100), yaw in -7.0..7.0f64) {
-            let scan = LaserScan { angle_min_rad: -3.14, angle_increment_rad: 0.0628, ranges_m: ranges, range_min_m: 0.02, range_max_m: 12.0 };
+            let scan = LaserScan { angle_min_rad: -std::f64::consts::PI, angle_increment_rad: 0.0628, ranges_m: ranges, range_min_m: 0.02, range_max_m: 12.0 };
             if let Some(b) = range_bounds_in_fov(&scan, yaw, 1.2) {
                 prop_assert!(b.min_m >= 0.02 && b.max_m <= 12.0 && b.min_m <= b.max_m && b.count > 0);
             }

@@ -122,11 +122,9 @@ mod ort_backend {
             let session = builder.commit_from_file(path).map_err(err)?;
             let input = session.inputs().first().ok_or_else(|| VisionError::UnsupportedModel("model has no input".into()))?;
             let spec = match input.dtype() {
-                ValueType::Tensor { shape, .. } if shape.len() == 4 && (shape[1] == 3 || shape[1] < 0) => InputSpec {
-                    batch: usize::try_from(shape[0]).ok().filter(|&b| b > 0),
-                    height: dim(shape[2]),
-                    width: dim(shape[3]),
-                },
+                ValueType::Tensor { shape, .. } if shape.len() == 4 && (shape[1] == 3 || shape[1] < 0) => {
+                    InputSpec { batch: usize::try_from(shape[0]).ok().filter(|&b| b > 0), height: dim(shape[2]), width: dim(shape[3]) }
+                }
                 other => return Err(VisionError::UnsupportedModel(format!("input is {other}, expected a [N, 3, H, W] tensor"))),
             };
             let input_name = input.name().to_string();
@@ -142,10 +140,8 @@ mod ort_backend {
         fn run(&mut self, input: ArrayView4<'_, f32>) -> Result<Array3<f32>, VisionError> {
             let batch = input.shape()[0];
             let tensor = TensorRef::from_array_view(input).map_err(|e| VisionError::Inference(e.to_string()))?;
-            let outputs = self
-                .session
-                .run(ort::inputs![self.input_name.as_str() => tensor])
-                .map_err(|e| VisionError::Inference(e.to_string()))?;
+            let outputs =
+                self.session.run(ort::inputs![self.input_name.as_str() => tensor]).map_err(|e| VisionError::Inference(e.to_string()))?;
             let first = outputs.values().next().ok_or_else(|| VisionError::Inference("model produced no output".into()))?;
             let view = first.try_extract_array::<f32>().map_err(|e| VisionError::Inference(e.to_string()))?;
             let out = view

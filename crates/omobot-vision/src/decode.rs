@@ -106,7 +106,12 @@ mod tests {
 
     #[test]
     fn filters_sorts_and_suppresses() {
-        let out = head(&[(100.0, 100.0, 50.0, 100.0, 0.5), (102.0, 100.0, 50.0, 100.0, 0.9), (300.0, 100.0, 50.0, 100.0, 0.2), (400.0, 100.0, 50.0, 100.0, 0.3)]);
+        let out = head(&[
+            (100.0, 100.0, 50.0, 100.0, 0.5),
+            (102.0, 100.0, 50.0, 100.0, 0.9),
+            (300.0, 100.0, 50.0, 100.0, 0.2),
+            (400.0, 100.0, 50.0, 100.0, 0.3),
+        ]);
         let persons = decode_predictions(out.view(), &DecodeParams::default());
         assert_eq!(persons.len(), 2);
         assert_eq!(persons[0].score, 0.9);

@@ -94,7 +94,7 @@ impl PoseEstimator {
 
     /// Wraps an already loaded model.
     pub fn new(model: Box<dyn PoseModel>, config: DetectConfig) -> Result<Self, VisionError> {
-        if config.input_size == 0 || config.input_size % 32 != 0 {
+        if config.input_size == 0 || !config.input_size.is_multiple_of(32) {
             return Err(VisionError::InvalidParameter(format!("input size {} is not a positive multiple of 32", config.input_size)));
         }
         Ok(Self { model, config })
@@ -129,7 +129,13 @@ impl PoseEstimator {
     /// Builds a model input batch: one slot per view (`None` = the robot's own view), each the
     /// image letterboxed (and warped) to `width`×`height`. Returns the batch and each slot's
     /// letterbox geometry.
-    pub fn prepare(&self, image: &RgbImage, views: &[Option<&Homography>], width: u32, height: u32) -> (Array4<f32>, Vec<LetterboxGeometry>) {
+    pub fn prepare(
+        &self,
+        image: &RgbImage,
+        views: &[Option<&Homography>],
+        width: u32,
+        height: u32,
+    ) -> (Array4<f32>, Vec<LetterboxGeometry>) {
         let mut batch = Array4::<f32>::zeros((views.len(), 3, height as usize, width as usize));
         let geometry = LetterboxGeometry::new(image.width(), image.height(), width, height);
         for (mut slot, view) in batch.axis_iter_mut(Axis(0)).zip(views) {
@@ -148,9 +154,8 @@ impl PoseEstimator {
                 if b != 1 {
                     return Err(VisionError::UnsupportedModel(format!("model has a fixed batch of {b}")));
                 }
-                let parts = (0..n)
-                    .map(|i| self.model.run(batch.slice(ndarray::s![i..i + 1, .., .., ..])))
-                    .collect::<Result<Vec<_>, _>>()?;
+                let parts =
+                    (0..n).map(|i| self.model.run(batch.slice(ndarray::s![i..i + 1, .., .., ..]))).collect::<Result<Vec<_>, _>>()?;
                 let views: Vec<_> = parts.iter().map(|p| p.view()).collect();
                 ndarray::concatenate(Axis(0), &views).map_err(|e| VisionError::Inference(e.to_string()))
             }
@@ -160,16 +165,20 @@ impl PoseEstimator {
 
     /// Decodes a batch output and maps each slot's persons into the source image's pixels
     /// (undoing the letterbox, then H⁻¹ for warped slots; clipped to the image).
-    pub fn postprocess(&self, output: &Array3<f32>, geometry: &[LetterboxGeometry], views: &[Option<&Homography>], image_width: u32, image_height: u32) -> Vec<Vec<Person>> {
+    pub fn postprocess(
+        &self,
+        output: &Array3<f32>,
+        geometry: &[LetterboxGeometry],
+        views: &[Option<&Homography>],
+        image_width: u32,
+        image_height: u32,
+    ) -> Vec<Vec<Person>> {
         let (w, h) = (image_width as f32, image_height as f32);
         output
             .axis_iter(Axis(0))
             .zip(geometry.iter().zip(views))
             .map(|(head, (geom, view))| {
-                decode_predictions(head, &self.config.decode)
-                    .into_iter()
-                    .map(|p| to_source(&p, geom, *view, w, h))
-                    .collect()
+                decode_predictions(head, &self.config.decode).into_iter().map(|p| to_source(&p, geom, *view, w, h)).collect()
             })
             .collect()
     }
@@ -200,8 +209,10 @@ impl PoseEstimator {
         let (w, h) = self.input_size();
         let ranked = match search {
             ViewSearch::Ranked { rank_input_size } if self.dynamic_size() && rank_input_size < w.min(h) => {
-                if rank_input_size == 0 || rank_input_size % 32 != 0 {
-                    return Err(VisionError::InvalidParameter(format!("rank input size {rank_input_size} is not a positive multiple of 32")));
+                if rank_input_size == 0 || !rank_input_size.is_multiple_of(32) {
+                    return Err(VisionError::InvalidParameter(format!(
+                        "rank input size {rank_input_size} is not a positive multiple of 32"
+                    )));
                 }
                 Some(rank_input_size)
             }

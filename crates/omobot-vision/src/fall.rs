@@ -121,7 +121,7 @@ impl FallRules {
         let left = self.side(person.keypoint(LeftShoulder), person.keypoint(LeftHip), person.keypoint(LeftAnkle));
         let right = self.side(person.keypoint(RightShoulder), person.keypoint(RightHip), person.keypoint(RightAnkle));
         let wider_than_tall = person.bbox.height() < person.bbox.width();
-        let verdict = if !(person.score >= self.verdict_score_threshold) {
+        let verdict = if person.score.is_nan() || person.score < self.verdict_score_threshold {
             Verdict::NotJudged
         } else if left == SideCheck::Fallen || right == SideCheck::Fallen || wider_than_tall {
             Verdict::Fallen

@@ -152,7 +152,12 @@ pub fn fill_input(src: &RgbImage, view: Option<&Homography>, geometry: &Letterbo
                         continue;
                     }
                     let q = Point2::new(p.x / p.z, p.y / p.z);
-                    if !(q.x.is_finite() && q.y.is_finite()) || q.x < -1.0 || q.y < -1.0 || q.x > f64::from(src.width()) || q.y > f64::from(src.height()) {
+                    if !(q.x.is_finite() && q.y.is_finite())
+                        || q.x < -1.0
+                        || q.y < -1.0
+                        || q.x > f64::from(src.width())
+                        || q.y > f64::from(src.height())
+                    {
                         continue;
                     }
                     sample_bordered(src, q.x as f32, q.y as f32)

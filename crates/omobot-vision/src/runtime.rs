@@ -11,7 +11,8 @@ use crate::error::VisionError;
 
 /// File names tried in library folders.
 const LIB_NAMES: [&str; 3] = ["libonnxruntime.so", "libonnxruntime.dylib", "onnxruntime.dll"];
-const LIB_DIRS: [&str; 5] = ["/usr/local/lib", "/usr/lib", "/usr/lib/x86_64-linux-gnu", "/usr/lib/aarch64-linux-gnu", "/opt/onnxruntime/lib"];
+const LIB_DIRS: [&str; 5] =
+    ["/usr/local/lib", "/usr/lib", "/usr/lib/x86_64-linux-gnu", "/usr/lib/aarch64-linux-gnu", "/opt/onnxruntime/lib"];
 
 /// Looks for `libonnxruntime` in a folder: the plain name first, then versioned names
 /// (`libonnxruntime.so.1.32.0`), newest last-sorted.

@@ -1,0 +1,71 @@
+//! The paper's human-viewpoint search on a real photo: batched views equal views run one by one,
+//! detections come back in the input image's pixels, and the reduced-size ranking finds the person.
+
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+mod common;
+
+use omobot::core::{PinholeCamera, ViewpointConfig, sample_views};
+use omobot::vision::{BackendChoice, DetectConfig, PoseEstimator, ViewSearch, load_rgb};
+
+fn estimator() -> Option<PoseEstimator> {
+    let backend = if omobot::vision::runtime::find_onnxruntime().is_ok() {
+        BackendChoice::OnnxRuntime
+    } else if cfg!(feature = "tract") {
+        BackendChoice::Tract
+    } else {
+        common::require(false, "an inference backend (ONNX Runtime or the tract feature)");
+        return None;
+    };
+    Some(PoseEstimator::load(&common::root().join("models/yolo11n-pose-dynamic.onnx"), backend, DetectConfig::default()).unwrap())
+}
+
+#[test]
+fn batched_views_equal_single_views_and_map_back_to_the_source() {
+    let Some(mut est) = estimator() else { return };
+    let img = load_rgb(&common::root().join("assets/images/bus.jpg")).unwrap();
+    let cam = PinholeCamera::from_hfov(1.0352, img.width(), img.height()).unwrap();
+    let views = sample_views(&cam, &cam, &ViewpointConfig::default(), 2.0, 6.0, 5).unwrap();
+    let all = est.detect_views(&img, &views, ViewSearch::Exhaustive).unwrap();
+    assert_eq!(all.view_scores.len(), 5);
+    for (i, v) in views.iter().enumerate() {
+        let single = est.detect_views(&img, std::slice::from_ref(v), ViewSearch::Exhaustive).unwrap();
+        assert!((single.view_scores[0] - all.view_scores[i]).abs() < 1e-3, "view {i}: {} vs {}", single.view_scores[0], all.view_scores[i]);
+    }
+    let chosen = all.chosen.unwrap();
+    let best = all.view_scores.iter().cloned().fold(0.0, f32::max);
+    assert_eq!(all.view_scores[chosen.index], best);
+    // Mapped back with H⁻¹, the warped view's persons overlap the robot view's persons.
+    let robot = est.detect(&img).unwrap();
+    for p in all.persons.iter().filter(|p| p.score > 0.7) {
+        let best_iou = robot.iter().map(|r| r.bbox.iou(&p.bbox)).fold(0.0, f32::max);
+        assert!(best_iou > 0.5, "person {:?} has no match in the robot view (IoU {best_iou})", p.bbox);
+        assert!(p.bbox.x2 <= img.width() as f32 && p.bbox.y2 <= img.height() as f32);
+    }
+}
+
+#[test]
+fn ranked_search_runs_one_full_size_view() {
+    let Some(mut est) = estimator() else { return };
+    let img = load_rgb(&common::root().join("assets/images/zidane.jpg")).unwrap();
+    let cam = PinholeCamera::from_hfov(1.0352, img.width(), img.height()).unwrap();
+    let views = sample_views(&cam, &cam, &ViewpointConfig::default(), 1.5, 4.0, 5).unwrap();
+    let ranked = est.detect_views(&img, &views, ViewSearch::Ranked { rank_input_size: 320 }).unwrap();
+    let chosen = ranked.chosen.unwrap();
+    assert!(!ranked.persons.is_empty());
+    assert!(chosen.best_score > 0.5);
+    assert!(est.detect_views(&img, &views, ViewSearch::Ranked { rank_input_size: 100 }).is_err());
+}
+
+#[test]
+fn committed_photos_are_the_shared_ones() {
+    let Some(data) = common::data_dir() else {
+        common::require(false, "the shared data folder (OMOBOT_DATA or ../shared/data)");
+        return;
+    };
+    for name in ["bus.jpg", "zidane.jpg"] {
+        let a = std::fs::read(common::root().join("assets/images").join(name)).unwrap();
+        let b = std::fs::read(data.join("images").join(name)).unwrap();
+        assert_eq!(a, b, "{name} differs from the shared copy");
+    }
+}
