@@ -2,8 +2,12 @@
 #![allow(clippy::print_stdout, clippy::print_stderr)]
 
 mod bench;
+mod data_path;
 mod detect;
+mod fit_motors;
 mod model_path;
+mod plot;
+mod trajectory;
 
 use clap::{Parser, Subcommand};
 
@@ -21,6 +25,10 @@ enum Command {
     Detect(detect::DetectArgs),
     /// Measure the pipeline's stages against bare model inference.
     Bench(bench::BenchArgs),
+    /// Fit per-wheel motor models to PWM/speed logs (the paper's Table II).
+    FitMotors(fit_motors::FitMotorsArgs),
+    /// The circle experiment: open-loop control with and without system identification.
+    Trajectory(trajectory::TrajectoryArgs),
 }
 
 fn main() -> std::process::ExitCode {
@@ -28,6 +36,8 @@ fn main() -> std::process::ExitCode {
     let result = match cli.command {
         Command::Detect(args) => detect::run(args),
         Command::Bench(args) => bench::run(args),
+        Command::FitMotors(args) => fit_motors::run(args),
+        Command::Trajectory(args) => trajectory::run(args),
     };
     match result {
         Ok(code) => code,

@@ -150,7 +150,7 @@ mod tests {
             let fitted = g.inverse(&t).to_array();
             let j = g.jacobian();
             for c in 0..3 {
-                let dot: f64 = (0..4).map(|i| j[i][c] * (w[i] - fitted[i])).sum();
+                let dot: f64 = j.iter().zip(w.iter().zip(&fitted)).map(|(row, (wi, fi))| row[c] * (wi - fi)).sum();
                 prop_assert!(dot.abs() < 1e-9);
             }
         }

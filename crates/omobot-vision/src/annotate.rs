@@ -13,7 +13,8 @@ use omobot_core::{Person, SKELETON};
 use crate::error::VisionError;
 use crate::fall::Verdict;
 
-static FONT_BYTES: &[u8] = include_bytes!("../assets/DejaVuSans-Bold.ttf");
+/// The label font (DejaVu Sans Bold), for other crates that draw text too.
+pub static FONT_BYTES: &[u8] = include_bytes!("../assets/DejaVuSans-Bold.ttf");
 
 const RED: Rgb<u8> = Rgb([230, 30, 30]);
 const GREEN: Rgb<u8> = Rgb([30, 190, 60]);

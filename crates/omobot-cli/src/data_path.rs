@@ -1,0 +1,13 @@
+//! Where the third-party reference data lives: `OMOBOT_DATA`, else `../shared/data` beside the checkout.
+
+use std::path::PathBuf;
+
+/// A file inside the data folder, if it exists.
+pub fn data_file(relative: &str) -> Option<PathBuf> {
+    let mut roots: Vec<PathBuf> = std::env::var_os("OMOBOT_DATA").map(PathBuf::from).into_iter().collect();
+    if let Ok(cwd) = std::env::current_dir() {
+        roots.extend(cwd.ancestors().map(|a| a.join("shared/data")));
+    }
+    roots.push(PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data"));
+    roots.into_iter().map(|r| r.join(relative)).find(|p| p.is_file())
+}

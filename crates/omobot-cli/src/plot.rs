@@ -1,0 +1,17 @@
+//! Shared set-up for PNG plots: the embedded font registered once for plotters.
+
+use std::sync::Once;
+
+static FONT: Once = Once::new();
+
+/// Registers the embedded font as plotters' "sans-serif" (plotters is built without system fonts).
+pub fn init_fonts() {
+    FONT.call_once(|| {
+        let _ = plotters::style::register_font("sans-serif", plotters::style::FontStyle::Normal, omobot_vision::annotate::FONT_BYTES);
+    });
+}
+
+/// Turns a plotters error into anyhow with the file name.
+pub fn plot_err<E: std::fmt::Display>(path: &std::path::Path) -> impl Fn(E) -> anyhow::Error + '_ {
+    move |e| anyhow::anyhow!("plotting {}: {e}", path.display())
+}
