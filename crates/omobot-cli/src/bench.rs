@@ -13,7 +13,7 @@ use anyhow::Context;
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use omobot_core::{PinholeCamera, ViewSample, ViewpointConfig, sample_views};
-use omobot_vision::{BackendChoice, DetectConfig, PoseEstimator, ViewSearch, load_rgb};
+use omobot_vision::{BackendChoice, DetectConfig, FallClassifier, FallRules, PoseEstimator, Verdict, ViewSearch, load_rgb};
 
 use crate::model_path::resolve_model;
 
@@ -161,7 +161,11 @@ pub fn run(args: BenchArgs) -> anyhow::Result<ExitCode> {
         }
         let bar = ProgressBar::new(files.len() as u64);
         bar.set_style(ProgressStyle::with_template("agreement {bar:40} {pos}/{len}").unwrap_or_else(|_| ProgressStyle::default_bar()));
-        let (mut same, mut compared, mut no_person, mut failed) = (0usize, 0usize, 0usize, 0usize);
+        let rules = FallRules::default();
+        let fallen = |persons: &[omobot_core::Person]| persons.iter().any(|p| rules.classify(p) == Verdict::Fallen);
+        let (mut same, mut near, mut compared, mut verdict_same, mut no_person, mut failed) =
+            (0usize, 0usize, 0usize, 0usize, 0usize, 0usize);
+        let mut score_ratio_sum = 0.0f64;
         for f in &files {
             bar.inc(1);
             let Ok(im) = load_rgb(f) else {
@@ -171,22 +175,28 @@ pub fn run(args: BenchArgs) -> anyhow::Result<ExitCode> {
             let v = views_for(im.width(), im.height(), &args)?;
             let full = est.detect_views(&im, &v, ViewSearch::Exhaustive)?;
             let ranked = est.detect_views(&im, &v, ViewSearch::Ranked { rank_input_size: args.rank_size })?;
-            match (full.chosen, ranked.chosen) {
-                (Some(a), Some(b)) => {
-                    compared += 1;
-                    if a.index == b.index {
-                        same += 1;
-                    }
-                }
-                (Some(_), None) => compared += 1,
-                (None, _) => no_person += 1,
+            let Some(a) = full.chosen else {
+                no_person += 1;
+                continue;
+            };
+            compared += 1;
+            if let Some(b) = ranked.chosen {
+                same += usize::from(a.index == b.index);
+                near += usize::from(a.index.abs_diff(b.index) <= 1);
+                score_ratio_sum += f64::from(b.best_score / a.best_score);
             }
+            verdict_same += usize::from(fallen(&full.persons) == fallen(&ranked.persons));
         }
         bar.finish_and_clear();
+        let pct = |k: usize| 100.0 * k as f64 / compared.max(1) as f64;
         println!(
-            "ranked view = exhaustive view on {same} of {compared} images ({:.1} %); {no_person} with no person in any view, {failed} unreadable",
-            100.0 * same as f64 / compared.max(1) as f64
+            "agreement of ranked ({}) and exhaustive view choice on {compared} images with a person ({no_person} without, {failed} unreadable):",
+            args.rank_size
         );
+        println!("  same view            {same:>5}  ({:.1} %)", pct(same));
+        println!("  same or adjacent     {near:>5}  ({:.1} %)", pct(near));
+        println!("  same fall verdict    {verdict_same:>5}  ({:.1} %)", pct(verdict_same));
+        println!("  mean best-score ratio ranked/exhaustive {:.4}", score_ratio_sum / compared.max(1) as f64);
     }
     Ok(ExitCode::SUCCESS)
 }

@@ -7,7 +7,9 @@ use std::process::ExitCode;
 use anyhow::{Context, bail};
 use clap::{Args, ValueEnum};
 use omobot_drive::sim::DriveSim;
-use omobot_drive::{BodyTwist, LinearController, MecanumGeometry, MotorLog, Pose2, SysIdController, WheelController, WheelMotorModels};
+use omobot_drive::{
+    BodyTwist, LinearController, MecanumGeometry, MotorLog, Pose2, RobotConfig, SysIdController, WheelController, WheelMotorModels,
+};
 use plotters::prelude::*;
 use serde::Serialize;
 
@@ -54,6 +56,9 @@ pub struct TrajectoryArgs {
     /// Motor log giving both the simulated wheels' curves and the fits (default: the robot's pwmX_vs_W.csv in the data folder).
     #[arg(long)]
     log: Option<PathBuf>,
+    /// Robot configuration (the robot's omobot.yaml) for the wheel geometry; default: the Omobot's values.
+    #[arg(long)]
+    robot_config: Option<PathBuf>,
     /// Model form of the identified controller.
     #[arg(long, value_enum, default_value = "speed")]
     model: Form,
@@ -176,7 +181,13 @@ pub fn run(args: TrajectoryArgs) -> anyhow::Result<ExitCode> {
             .context("no --log given and omobot_js/extra/pwmX_vs_W.csv not found under $OMOBOT_DATA or ../shared/data")?,
     };
     let log = MotorLog::read(&log_path)?;
-    let geometry = MecanumGeometry::default();
+    let geometry = match &args.robot_config {
+        Some(p) => {
+            let text = std::fs::read_to_string(p).with_context(|| format!("reading {}", p.display()))?;
+            RobotConfig::from_omobot_yaml(&text).with_context(|| format!("robot config {}", p.display()))?.geometry
+        }
+        None => MecanumGeometry::default(),
+    };
     let models = WheelMotorModels::fit(&log, args.model.into())?;
     let sysid = SysIdController { models, max_pwm: 255.0 };
     let linear = LinearController::from_log(&log, 255.0).context("the log has no spread of wheel speeds")?;

@@ -137,35 +137,78 @@ pub fn fill_input(src: &RgbImage, view: Option<&Homography>, geometry: &Letterbo
     let x_end = (x_start + geometry.resized_width as usize).min(iw);
     let y_start = geometry.pad_top as usize;
     let y_end = (y_start + geometry.resized_height as usize).min(ih);
-    // Source x for each output column (plain letterbox), computed once.
-    let xs: Vec<f64> = (x_start..x_end).map(|x| ((x - x_start) as f64 + 0.5) * sx - 0.5).collect();
+    let Some(inv) = inv else {
+        fill_resized(src, geometry, sx, sy, [r, g, b]);
+        return;
+    };
     for y in y_start..y_end {
         let vy = ((y - y_start) as f64 + 0.5) * sy - 0.5;
         let row = y * iw;
-        for (i, &vx) in xs.iter().enumerate() {
-            let x = x_start + i;
-            let rgb = match &inv {
-                None => sample_clamped(src, vx as f32, vy as f32),
-                Some(m) => {
-                    let p = m * Vector3::new(vx, vy, 1.0);
-                    if p.z.abs() < 1e-12 {
-                        continue;
-                    }
-                    let q = Point2::new(p.x / p.z, p.y / p.z);
-                    if !(q.x.is_finite() && q.y.is_finite())
-                        || q.x < -1.0
-                        || q.y < -1.0
-                        || q.x > f64::from(src.width())
-                        || q.y > f64::from(src.height())
-                    {
-                        continue;
-                    }
-                    sample_bordered(src, q.x as f32, q.y as f32)
-                }
-            };
+        for x in x_start..x_end {
+            let vx = ((x - x_start) as f64 + 0.5) * sx - 0.5;
+            let p = inv * Vector3::new(vx, vy, 1.0);
+            if p.z.abs() < 1e-12 {
+                continue;
+            }
+            let q = Point2::new(p.x / p.z, p.y / p.z);
+            if !(q.x.is_finite() && q.y.is_finite())
+                || q.x < -1.0
+                || q.y < -1.0
+                || q.x > f64::from(src.width())
+                || q.y > f64::from(src.height())
+            {
+                continue;
+            }
+            let rgb = sample_bordered(src, q.x as f32, q.y as f32);
             r[row + x] = rgb[0] / 255.0;
             g[row + x] = rgb[1] / 255.0;
             b[row + x] = rgb[2] / 255.0;
+        }
+    }
+}
+
+/// Bilinear taps along one axis: for each output index, the two source indices (clamped, as
+/// OpenCV's replicated border) and the weight of the second.
+fn taps(count: usize, scale: f64, src_len: u32) -> Vec<(usize, usize, f32)> {
+    let last = src_len.saturating_sub(1) as usize;
+    (0..count)
+        .map(|i| {
+            let v = ((i as f64 + 0.5) * scale - 0.5).clamp(0.0, last as f64);
+            let i0 = (v.floor() as usize).min(last);
+            let i1 = (i0 + 1).min(last);
+            (i0, i1, (v - i0 as f64) as f32)
+        })
+        .collect()
+}
+
+/// The plain letterbox: separable bilinear resize with precomputed taps, straight into the planes.
+fn fill_resized(src: &RgbImage, geometry: &LetterboxGeometry, sx: f64, sy: f64, planes: [&mut [f32]; 3]) {
+    let iw = geometry.input_width as usize;
+    let (x_start, y_start) = (geometry.pad_left as usize, geometry.pad_top as usize);
+    let ih = geometry.input_height as usize;
+    // The letterbox never overflows the input; the bounds keep a malformed geometry from panicking.
+    let cols = taps((geometry.resized_width as usize).min(iw.saturating_sub(x_start)), sx, src.width());
+    let rows = taps((geometry.resized_height as usize).min(ih.saturating_sub(y_start)), sy, src.height());
+    let raw = src.as_raw();
+    let stride = src.width() as usize * 3;
+    let [r, g, b] = planes;
+    let scale = 1.0 / 255.0;
+    for (j, &(y0, y1, fy)) in rows.iter().enumerate() {
+        let row0 = &raw[y0 * stride..(y0 + 1) * stride];
+        let row1 = &raw[y1 * stride..(y1 + 1) * stride];
+        let out = (y_start + j) * iw + x_start;
+        let (ro, go, bo) = (&mut r[out..out + cols.len()], &mut g[out..out + cols.len()], &mut b[out..out + cols.len()]);
+        for (i, &(x0, x1, fx)) in cols.iter().enumerate() {
+            let (a, c) = (x0 * 3, x1 * 3);
+            let mut px = [0.0f32; 3];
+            for (ch, p) in px.iter_mut().enumerate() {
+                let top = f32::from(row0[a + ch]) + fx * (f32::from(row0[c + ch]) - f32::from(row0[a + ch]));
+                let bottom = f32::from(row1[a + ch]) + fx * (f32::from(row1[c + ch]) - f32::from(row1[a + ch]));
+                *p = (top + fy * (bottom - top)) * scale;
+            }
+            ro[i] = px[0];
+            go[i] = px[1];
+            bo[i] = px[2];
         }
     }
 }
