@@ -1,6 +1,7 @@
 //! `omobot`: the command line of the omobot workspace.
 #![allow(clippy::print_stdout, clippy::print_stderr)]
 
+mod alert_cmd;
 mod bench;
 mod data_path;
 mod detect;
@@ -29,6 +30,9 @@ enum Command {
     FitMotors(fit_motors::FitMotorsArgs),
     /// The circle experiment: open-loop control with and without system identification.
     Trajectory(trajectory::TrajectoryArgs),
+    /// Send a test alert or retry the outbox.
+    #[command(subcommand)]
+    Alert(alert_cmd::AlertCommand),
 }
 
 fn main() -> std::process::ExitCode {
@@ -38,6 +42,7 @@ fn main() -> std::process::ExitCode {
         Command::Bench(args) => bench::run(args),
         Command::FitMotors(args) => fit_motors::run(args),
         Command::Trajectory(args) => trajectory::run(args),
+        Command::Alert(cmd) => alert_cmd::run(cmd),
     };
     match result {
         Ok(code) => code,
