@@ -1,12 +1,14 @@
 //! Helpers shared by the integration tests: where the committed fixtures and the third-party data
 //! live, and what to do when an optional resource (ONNX Runtime, ../shared/data) is missing.
+//! Also used by the CLI's integration tests (`#[path]`).
 #![allow(dead_code, clippy::print_stderr)]
 
 use std::path::PathBuf;
 
-/// The workspace root.
+/// The workspace root (the folder holding Cargo.lock above the crate being tested).
 pub fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+    let here = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    here.ancestors().find(|a| a.join("Cargo.lock").is_file()).map(PathBuf::from).unwrap_or(here)
 }
 
 /// True under CI (`CI` set), where every resource must be present.

@@ -4,56 +4,17 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::print_stderr)]
 
-use std::io::{BufRead, BufReader};
-use std::net::TcpListener;
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Stdio};
+use std::process::{Command, Stdio};
 
 use omobot_alert::{Alert, AlertKind, MailSettings, Outbox, PersonVerdict, RetryPolicy, RobotPosition, SmtpSink};
 
-struct Server {
-    child: Child,
-}
+mod support;
 
-impl Drop for Server {
-    fn drop(&mut self) {
-        let _ = self.child.kill();
-        let _ = self.child.wait();
-    }
-}
+use support::{free_port, in_ci, start_smtp};
 
-fn in_ci() -> bool {
-    std::env::var_os("CI").is_some_and(|v| !v.is_empty() && v != "false" && v != "0")
-}
-
-fn free_port() -> u16 {
-    TcpListener::bind("127.0.0.1:0").unwrap().local_addr().unwrap().port()
-}
-
-fn start(port: u16, dir: &Path) -> Option<Server> {
-    start_with(port, dir, &[])
-}
-
-fn start_with(port: u16, dir: &Path, tls: &[&Path]) -> Option<Server> {
-    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scripts/smtp_sink.py");
-    let mut child = Command::new("python3")
-        .arg(script)
-        .arg(port.to_string())
-        .arg(dir)
-        .args(tls)
-        .stdout(Stdio::piped())
-        .stderr(Stdio::null())
-        .spawn()
-        .ok()?;
-    let mut line = String::new();
-    BufReader::new(child.stdout.take()?).read_line(&mut line).ok()?;
-    if line.trim() != "ready" {
-        let _ = child.kill();
-        assert!(!in_ci(), "aiosmtpd (pip install aiosmtpd) is required under CI");
-        eprintln!("note: skipping, aiosmtpd is not available");
-        return None;
-    }
-    Some(Server { child })
+fn start(port: u16, dir: &Path) -> Option<support::SmtpServer> {
+    start_smtp(port, dir, &[])
 }
 
 fn received(dir: &Path) -> Vec<(serde_json::Value, PathBuf)> {
@@ -182,7 +143,7 @@ fn starttls_and_implicit_tls_deliver() {
     for (mode, scheme) in [("starttls", "smtp"), ("implicit", "smtps")] {
         let mail_dir = work.path().join(mode);
         let port = free_port();
-        let Some(_server) = start_with(port, &mail_dir, &[&cert, &key, Path::new(mode)]) else { return };
+        let Some(_server) = start_smtp(port, &mail_dir, &[&cert, &key, Path::new(mode)]) else { return };
         let url = format!("{scheme}://127.0.0.1:{port}");
         let mut sink = SmtpSink::from_url(&url, None, mail(), Some(&pem)).unwrap();
         let outbox = Outbox::open(&work.path().join(format!("outbox-{mode}")), RetryPolicy::default()).unwrap();

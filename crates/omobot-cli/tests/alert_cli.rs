@@ -3,10 +3,8 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::print_stderr)]
 
-use std::io::{BufRead, BufReader};
-use std::net::TcpListener;
 use std::path::Path;
-use std::process::{Child, Command, Stdio};
+use std::process::Command;
 
 fn omobot() -> Command {
     Command::new(env!("CARGO_BIN_EXE_omobot"))
@@ -16,35 +14,8 @@ fn root() -> &'static Path {
     Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../.."))
 }
 
-struct Server(Child);
-
-impl Drop for Server {
-    fn drop(&mut self) {
-        let _ = self.0.kill();
-        let _ = self.0.wait();
-    }
-}
-
-fn start(port: u16, dir: &Path) -> Option<Server> {
-    let mut child = Command::new("python3")
-        .arg(root().join("scripts/smtp_sink.py"))
-        .arg(port.to_string())
-        .arg(dir)
-        .stdout(Stdio::piped())
-        .stderr(Stdio::null())
-        .spawn()
-        .ok()?;
-    let mut line = String::new();
-    BufReader::new(child.stdout.take()?).read_line(&mut line).ok()?;
-    if line.trim() != "ready" {
-        let _ = child.kill();
-        let ci = std::env::var_os("CI").is_some_and(|v| !v.is_empty() && v != "false" && v != "0");
-        assert!(!ci, "aiosmtpd is required under CI");
-        eprintln!("note: skipping, aiosmtpd is not available");
-        return None;
-    }
-    Some(Server(child))
-}
+#[path = "../../omobot-alert/tests/support/mod.rs"]
+mod support;
 
 #[test]
 fn eml_sink_writes_the_message_with_the_picture() {
@@ -72,12 +43,12 @@ fn eml_sink_writes_the_message_with_the_picture() {
 fn smtp_outage_keeps_the_alert_until_flush() {
     let dir = tempfile::tempdir().unwrap();
     let (mail, outbox) = (dir.path().join("mail"), dir.path().join("outbox"));
-    let port = TcpListener::bind("127.0.0.1:0").unwrap().local_addr().unwrap().port();
+    let port = support::free_port();
     let url = format!("smtp://127.0.0.1:{port}");
     let send = omobot().args(["alert", "send", "--to", "a@example.org", "--smtp-url", &url]).arg("--outbox").arg(&outbox).output().unwrap();
     assert_eq!(send.status.code(), Some(1), "server down must fail: {}", String::from_utf8_lossy(&send.stderr));
     assert!(String::from_utf8_lossy(&send.stderr).contains("kept in"));
-    let Some(_server) = start(port, &mail) else { return };
+    let Some(_server) = support::start_smtp(port, &mail, &[]) else { return };
     let flush = omobot()
         .args(["alert", "flush", "--force", "--to", "a@example.org", "--smtp-url", &url])
         .arg("--outbox")

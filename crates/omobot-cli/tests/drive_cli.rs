@@ -11,21 +11,14 @@ fn omobot() -> Command {
     Command::new(env!("CARGO_BIN_EXE_omobot"))
 }
 
-fn in_ci() -> bool {
-    std::env::var_os("CI").is_some_and(|v| !v.is_empty() && v != "false" && v != "0")
-}
+#[path = "../../../tests/common/mod.rs"]
+mod common;
+
+use common::in_ci;
 
 fn data_dir() -> Option<PathBuf> {
-    let dir = std::env::var_os("OMOBOT_DATA")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data"));
-    if dir.is_dir() {
-        Some(dir)
-    } else {
-        assert!(!in_ci(), "the shared data folder is required under CI");
-        eprintln!("note: skipping, no shared data folder (set OMOBOT_DATA)");
-        None
-    }
+    let dir = common::data_dir();
+    common::require(dir.is_some(), "the shared data folder (OMOBOT_DATA or ../shared/data)").then_some(dir).flatten()
 }
 
 fn motor_log() -> Option<PathBuf> {
