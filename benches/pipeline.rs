@@ -13,7 +13,7 @@ fn stages(c: &mut Criterion) {
     let geom = LetterboxGeometry::new(img.width(), img.height(), 640, 640);
     let mut buf = vec![0.0f32; 3 * 640 * 640];
     c.bench_function("letterbox 1280x720 -> 640", |b| b.iter(|| fill_input(black_box(&img), None, &geom, &mut buf)));
-    let cam = PinholeCamera::from_hfov(1.0352, img.width(), img.height()).unwrap_or_else(|_| unreachable!());
+    let cam = PinholeCamera::from_hfov(omobot::core::OMOBOT_CAMERA_HFOV_RAD, img.width(), img.height()).unwrap_or_else(|_| unreachable!());
     if let Ok(view) = viewpoint_homography(&cam, &cam, &ViewpointConfig::default(), 2.5) {
         c.bench_function("warp+letterbox 1280x720 -> 640", |b| {
             b.iter(|| fill_input(black_box(&img), Some(&view.homography), &geom, &mut buf))

@@ -24,7 +24,7 @@ fn estimator() -> Option<PoseEstimator> {
 fn batched_views_equal_single_views_and_map_back_to_the_source() {
     let Some(mut est) = estimator() else { return };
     let img = load_rgb(&common::root().join("assets/images/bus.jpg")).unwrap();
-    let cam = PinholeCamera::from_hfov(1.0352, img.width(), img.height()).unwrap();
+    let cam = PinholeCamera::from_hfov(omobot::core::OMOBOT_CAMERA_HFOV_RAD, img.width(), img.height()).unwrap();
     let views = sample_views(&cam, &cam, &ViewpointConfig::default(), 2.0, 6.0, 5).unwrap();
     let all = est.detect_views(&img, &views, ViewSearch::Exhaustive).unwrap();
     assert_eq!(all.view_scores.len(), 5);
@@ -48,7 +48,7 @@ fn batched_views_equal_single_views_and_map_back_to_the_source() {
 fn ranked_search_runs_one_full_size_view() {
     let Some(mut est) = estimator() else { return };
     let img = load_rgb(&common::root().join("assets/images/zidane.jpg")).unwrap();
-    let cam = PinholeCamera::from_hfov(1.0352, img.width(), img.height()).unwrap();
+    let cam = PinholeCamera::from_hfov(omobot::core::OMOBOT_CAMERA_HFOV_RAD, img.width(), img.height()).unwrap();
     let views = sample_views(&cam, &cam, &ViewpointConfig::default(), 1.5, 4.0, 5).unwrap();
     let ranked = est.detect_views(&img, &views, ViewSearch::Ranked { rank_input_size: 320 }).unwrap();
     let chosen = ranked.chosen.unwrap();

@@ -12,7 +12,7 @@ use std::time::{Duration, Instant};
 use anyhow::Context;
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
-use omobot_core::{PinholeCamera, ViewSample, ViewpointConfig, sample_views};
+use omobot_core::{OMOBOT_CAMERA_HFOV_RAD, PinholeCamera, ViewSample, ViewpointConfig, sample_views};
 use omobot_vision::{BackendChoice, DetectConfig, FallClassifier, FallRules, PoseEstimator, Verdict, ViewSearch, load_rgb};
 
 use crate::model_path::resolve_model;
@@ -58,7 +58,7 @@ fn ms(d: Duration) -> f64 {
 }
 
 fn views_for(w: u32, h: u32, args: &BenchArgs) -> anyhow::Result<Vec<ViewSample>> {
-    let cam = PinholeCamera::from_hfov(1.0352, w, h)?;
+    let cam = PinholeCamera::from_hfov(OMOBOT_CAMERA_HFOV_RAD, w, h)?;
     Ok(sample_views(&cam, &cam, &ViewpointConfig::default(), args.range_m[0], args.range_m[1], args.samples)?)
 }
 
@@ -125,7 +125,7 @@ pub fn run(args: BenchArgs) -> anyhow::Result<ExitCode> {
         let out = est.infer(b.view())?;
         infer.push(t.elapsed());
         let t = Instant::now();
-        let _ = est.postprocess(&out, &geom1, &[None], img.width(), img.height());
+        let _ = est.postprocess(&out, &geom1, &[None]);
         post.push(t.elapsed());
 
         let t = Instant::now();

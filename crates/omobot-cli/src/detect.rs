@@ -6,16 +6,15 @@ use std::process::ExitCode;
 use anyhow::{Context, bail};
 use clap::{Args, ValueEnum};
 use indicatif::{ProgressBar, ProgressStyle};
-use omobot_core::{LaserScan, PinholeCamera, ViewSample, ViewpointConfig, VirtualPitch, range_bounds_in_fov, sample_views};
+use omobot_core::{
+    LaserScan, OMOBOT_CAMERA_HFOV_RAD, PinholeCamera, ViewSample, ViewpointConfig, VirtualPitch, range_bounds_in_fov, sample_views,
+};
 use omobot_vision::{
     BackendChoice, DecodeParams, DetectConfig, FallRules, PoseEstimator, Verdict, ViewSearch, annotate, load_rgb, save_png,
 };
 use serde::Serialize;
 
 use crate::model_path::resolve_model;
-
-/// Horizontal field of view of the Omobot robot's calibrated camera (camera_0: fx = 1124.8 px at 1280 px).
-const ROBOT_CAMERA_HFOV_RAD: f64 = 1.0352;
 
 #[derive(Clone, Copy, ValueEnum, PartialEq, Eq)]
 pub enum Pov {
@@ -132,7 +131,7 @@ fn range_from(args: &DetectArgs) -> anyhow::Result<(f64, f64)> {
     if let Some(path) = &args.scan {
         let text = std::fs::read_to_string(path).with_context(|| format!("reading scan {}", path.display()))?;
         let scan: LaserScan = serde_json::from_str(&text).with_context(|| format!("parsing scan {}", path.display()))?;
-        let hfov = args.camera.as_ref().map_or(Ok(ROBOT_CAMERA_HFOV_RAD), |p| load_camera(p).map(|c| c.hfov_rad()))?;
+        let hfov = args.camera.as_ref().map_or(Ok(OMOBOT_CAMERA_HFOV_RAD), |p| load_camera(p).map(|c| c.hfov_rad()))?;
         let b = range_bounds_in_fov(&scan, args.camera_yaw_deg.to_radians(), hfov)
             .with_context(|| format!("scan {} has no valid return inside the camera's field of view", path.display()))?;
         return Ok((b.min_m, b.max_m));
@@ -155,7 +154,7 @@ fn views_for(
 ) -> anyhow::Result<Vec<ViewSample>> {
     let cam = match camera {
         Some(c) => c.scaled_to(width, height)?,
-        None => PinholeCamera::from_hfov(ROBOT_CAMERA_HFOV_RAD, width, height)?,
+        None => PinholeCamera::from_hfov(OMOBOT_CAMERA_HFOV_RAD, width, height)?,
     };
     let config = ViewpointConfig {
         robot_camera_height_m: args.robot_height_m,

@@ -3,6 +3,10 @@
 use nalgebra::Matrix3;
 use serde::{Deserialize, Serialize};
 
+/// Horizontal field of view of the Omobot robot's calibrated camera, radians (59.3°:
+/// `camera_0.yaml`, fx = 1124.8 px at 1280 px). The default when no calibration is given.
+pub const OMOBOT_CAMERA_HFOV_RAD: f64 = 1.0352;
+
 /// Errors raised while reading or building a camera model.
 #[derive(Debug, thiserror::Error)]
 pub enum CameraError {

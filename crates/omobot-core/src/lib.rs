@@ -14,7 +14,7 @@ pub mod person;
 pub mod scan;
 pub mod viewpoint;
 
-pub use camera::{CameraError, Distortion, PinholeCamera};
+pub use camera::{CameraError, Distortion, OMOBOT_CAMERA_HFOV_RAD, PinholeCamera};
 pub use homography::{Homography, plane_induced_homography};
 pub use person::{BoxXyxy, COCO_KEYPOINT_NAMES, Keypoint, KeypointIndex, NUM_KEYPOINTS, Person, SKELETON};
 pub use scan::{LaserScan, RangeBounds, range_bounds_in_fov};

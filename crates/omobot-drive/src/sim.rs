@@ -106,10 +106,10 @@ impl DriveSim {
             };
             *wi += alpha * (target - *wi);
         }
-        let before = self.wheels;
+        let before = self.wheels.to_array();
         self.wheels = WheelSpeeds::from_array(w);
         // Integrate with the mean wheel speed over the step.
-        let mean = WheelSpeeds::from_array([0, 1, 2, 3].map(|i| 0.5 * (before.to_array()[i] + w[i])));
+        let mean = WheelSpeeds::from_array([0, 1, 2, 3].map(|i| 0.5 * (before[i] + w[i])));
         self.pose = self.pose.integrate(&self.geometry.forward(&mean), dt_s);
         self.pose
     }

@@ -180,9 +180,9 @@ mod tract_backend {
         pub fn load(path: &Path) -> Result<Self, VisionError> {
             let err = |e: TractError| VisionError::ModelLoad { path: path.to_path_buf(), reason: format!("{e:#}") };
             let model = tract_onnx::onnx().with_ignore_value_info(true).model_for_path(path).map_err(err)?;
-            // Read the declared input shape (the raw graph, before our concrete fact replaces it).
-            let declared = tract_onnx::onnx().model_for_path(path).map_err(err)?;
-            let fact = declared.input_fact(0).map_err(err)?;
+            // The declared input shape survives `with_ignore_value_info` (it drops only the
+            // intermediate values' facts), so one parse serves both.
+            let fact = model.input_fact(0).map_err(err)?;
             let dims: Vec<Option<usize>> = match fact.shape.dims().map(|d| d.concretize()).collect::<Option<Vec<_>>>() {
                 Some(d) => d.iter().map(|d| d.as_i64().and_then(|v| usize::try_from(v).ok()).filter(|&v| v > 0)).collect(),
                 None => vec![None; 4],

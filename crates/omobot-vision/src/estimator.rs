@@ -127,15 +127,9 @@ impl PoseEstimator {
     }
 
     /// Builds a model input batch: one slot per view (`None` = the robot's own view), each the
-    /// image letterboxed (and warped) to `width`×`height`. Returns the batch and each slot's
-    /// letterbox geometry.
-    pub fn prepare(
-        &self,
-        image: &RgbImage,
-        views: &[Option<&Homography>],
-        width: u32,
-        height: u32,
-    ) -> (Array4<f32>, Vec<LetterboxGeometry>) {
+    /// image letterboxed (and warped) to `width`×`height`. Returns the batch and the letterbox
+    /// geometry, which every slot shares.
+    pub fn prepare(&self, image: &RgbImage, views: &[Option<&Homography>], width: u32, height: u32) -> (Array4<f32>, LetterboxGeometry) {
         let mut batch = Array4::<f32>::zeros((views.len(), 3, height as usize, width as usize));
         let geometry = LetterboxGeometry::new(image.width(), image.height(), width, height);
         for (mut slot, view) in batch.axis_iter_mut(Axis(0)).zip(views) {
@@ -143,7 +137,7 @@ impl PoseEstimator {
                 fill_input(image, *view, &geometry, buf);
             }
         }
-        (batch, vec![geometry; views.len()])
+        (batch, geometry)
     }
 
     /// Runs the model on a batch, splitting it into single images when the model's batch is fixed at 1.
@@ -165,21 +159,11 @@ impl PoseEstimator {
 
     /// Decodes a batch output and maps each slot's persons into the source image's pixels
     /// (undoing the letterbox, then H⁻¹ for warped slots; clipped to the image).
-    pub fn postprocess(
-        &self,
-        output: &Array3<f32>,
-        geometry: &[LetterboxGeometry],
-        views: &[Option<&Homography>],
-        image_width: u32,
-        image_height: u32,
-    ) -> Vec<Vec<Person>> {
-        let (w, h) = (image_width as f32, image_height as f32);
+    pub fn postprocess(&self, output: &Array3<f32>, geometry: &LetterboxGeometry, views: &[Option<&Homography>]) -> Vec<Vec<Person>> {
         output
             .axis_iter(Axis(0))
-            .zip(geometry.iter().zip(views))
-            .map(|(head, (geom, view))| {
-                decode_predictions(head, &self.config.decode).into_iter().map(|p| to_source(&p, geom, *view, w, h)).collect()
-            })
+            .zip(views)
+            .map(|(head, view)| decode_predictions(head, &self.config.decode).into_iter().map(|p| to_source(&p, geometry, *view)).collect())
             .collect()
     }
 
@@ -189,13 +173,13 @@ impl PoseEstimator {
         let views = [None];
         let (batch, geom) = self.prepare(image, &views, w, h);
         let out = self.infer(batch.view())?;
-        Ok(self.postprocess(&out, &geom, &views, image.width(), image.height()).pop().unwrap_or_default())
+        Ok(self.postprocess(&out, &geom, &views).pop().unwrap_or_default())
     }
 
     fn run_views(&mut self, image: &RgbImage, views: &[Option<&Homography>], w: u32, h: u32) -> Result<Vec<Vec<Person>>, VisionError> {
         let (batch, geom) = self.prepare(image, views, w, h);
         let out = self.infer(batch.view())?;
-        Ok(self.postprocess(&out, &geom, views, image.width(), image.height()))
+        Ok(self.postprocess(&out, &geom, views))
     }
 
     /// The paper's human-viewpoint search: warp the frame with each sampled homography, run the
@@ -260,8 +244,10 @@ fn argmax(scores: &[f32]) -> Option<usize> {
 /// Maps a person from model-input pixels to source pixels: undo the letterbox (into the virtual
 /// view's pixels when warped, clipped to that view), then apply H⁻¹; boxes become the axis-aligned
 /// box of the four mapped corners.
-fn to_source(p: &Person, geom: &LetterboxGeometry, view: Option<&Homography>, w: f32, h: f32) -> Person {
+fn to_source(p: &Person, geom: &LetterboxGeometry, view: Option<&Homography>) -> Person {
+    // The virtual view has the source image's size, so that size clips both.
     let (vw, vh) = (geom.src_width as f32, geom.src_height as f32);
+    let (w, h) = (vw, vh);
     let unbox = |x: f32, y: f32| {
         let (x, y) = geom.input_to_source(x, y);
         clip_point(x, y, vw, vh)

@@ -37,12 +37,9 @@ impl LineSplitter {
                 if self.overflowed > 0 {
                     out.push(LineEvent::Dropped { bytes: self.overflowed + self.buf.len(), reason: "line too long" });
                     self.overflowed = 0;
-                } else if let Ok(s) = std::str::from_utf8(&self.buf) {
-                    if s.is_ascii() {
-                        out.push(LineEvent::Line(s.trim_end_matches('\r').to_string()));
-                    } else {
-                        out.push(LineEvent::Dropped { bytes: self.buf.len(), reason: "not ASCII" });
-                    }
+                } else if self.buf.is_ascii() {
+                    // ASCII is valid UTF-8, so the lossy conversion never replaces anything.
+                    out.push(LineEvent::Line(String::from_utf8_lossy(&self.buf).trim_end_matches('\r').to_string()));
                 } else {
                     out.push(LineEvent::Dropped { bytes: self.buf.len(), reason: "not ASCII" });
                 }
