@@ -7,16 +7,18 @@ use anyhow::{Context, bail};
 use clap::{Args, ValueEnum};
 use indicatif::{ProgressBar, ProgressStyle};
 use omobot_core::{
-    LaserScan, OMOBOT_CAMERA_HFOV_RAD, PinholeCamera, ViewSample, ViewpointConfig, VirtualPitch, range_bounds_in_fov, sample_views,
+    LaserScan, OMOBOT_CAMERA_HFOV_RAD, PinholeCamera, ViewSample, ViewpointConfig, VirtualPitch, camera_for_image, range_bounds_in_fov,
+    sample_views,
 };
 use omobot_vision::{
-    BackendChoice, DecodeParams, DetectConfig, FallRules, PoseEstimator, Verdict, ViewSearch, annotate, load_rgb, save_png,
+    BackendChoice, DecodeParams, DetectConfig, FallClassifier, FallMlp, FallRules, PoseEstimator, Verdict, ViewSearch, annotate, load_rgb,
+    save_png,
 };
 use serde::Serialize;
 
 use crate::model_path::resolve_model;
 
-#[derive(Clone, Copy, ValueEnum, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, ValueEnum, PartialEq, Eq)]
 pub enum Pov {
     /// The frame as the robot's low camera saw it.
     Robot,
@@ -24,7 +26,17 @@ pub enum Pov {
     Human,
 }
 
-#[derive(Clone, Copy, ValueEnum, PartialEq, Eq)]
+impl Pov {
+    /// Lower-case name, as on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Robot => "robot",
+            Self::Human => "human",
+        }
+    }
+}
+
+#[derive(Debug, Clone, Copy, ValueEnum, PartialEq, Eq)]
 pub enum Search {
     /// Every view at full size.
     Exhaustive,
@@ -89,6 +101,12 @@ pub struct DetectArgs {
     /// Minimum keypoint score for the fall rules.
     #[arg(long, default_value_t = 0.5)]
     keypoint_score: f32,
+    /// Fall classifier: the paper's rules, or the MLP (--mlp, default models/fall-mlp.json).
+    #[arg(long, value_enum, default_value = "rules")]
+    classifier: crate::eval_falls::ClassifierArg,
+    /// MLP weights for --classifier mlp.
+    #[arg(long)]
+    mlp: Option<PathBuf>,
     /// Print one JSON object per image.
     #[arg(long)]
     json: bool,
@@ -152,10 +170,7 @@ fn views_for(
     height: u32,
     range: (f64, f64),
 ) -> anyhow::Result<Vec<ViewSample>> {
-    let cam = match camera {
-        Some(c) => c.scaled_to(width, height)?,
-        None => PinholeCamera::from_hfov(OMOBOT_CAMERA_HFOV_RAD, width, height)?,
-    };
+    let cam = camera_for_image(camera, width, height)?;
     let config = ViewpointConfig {
         robot_camera_height_m: args.robot_height_m,
         virtual_camera_height_m: args.human_height_m,
@@ -178,6 +193,16 @@ pub fn run(args: DetectArgs) -> anyhow::Result<ExitCode> {
     }
     let mut estimator = PoseEstimator::load(&model, args.backend, config).with_context(|| format!("loading {}", model.display()))?;
     let rules = FallRules { keypoint_score_threshold: args.keypoint_score, verdict_score_threshold: args.verdict_score };
+    let classifier: Box<dyn FallClassifier> = match args.classifier {
+        crate::eval_falls::ClassifierArg::Rules => Box::new(rules),
+        crate::eval_falls::ClassifierArg::Mlp => {
+            let path = crate::model_path::resolve_mlp(args.mlp.as_deref())?;
+            let mut mlp = FallMlp::load(&path)?;
+            mlp.keypoint_score_threshold = args.keypoint_score;
+            mlp.verdict_score_threshold = args.verdict_score;
+            Box::new(mlp)
+        }
+    };
     let camera = args.camera.as_deref().map(load_camera).transpose()?;
     let range = if args.pov == Pov::Human { range_from(&args)? } else { (0.0, 0.0) };
     if args.pov == Pov::Human && !(range.0.is_finite() && range.1.is_finite() && range.0 > 0.0 && range.0 <= range.1) {
@@ -198,7 +223,7 @@ pub fn run(args: DetectArgs) -> anyhow::Result<ExitCode> {
     let mut failures = 0usize;
     for path in &args.images {
         bar.set_message(path.display().to_string());
-        if let Err(e) = process(&args, &mut estimator, &rules, camera.as_ref(), range, search, path, &bar) {
+        if let Err(e) = process(&args, &mut estimator, classifier.as_ref(), camera.as_ref(), range, search, path, &bar) {
             failures += 1;
             bar.suspend(|| eprintln!("error: {}: {e:#}", path.display()));
         }
@@ -216,7 +241,7 @@ pub fn run(args: DetectArgs) -> anyhow::Result<ExitCode> {
 fn process(
     args: &DetectArgs,
     estimator: &mut PoseEstimator,
-    rules: &FallRules,
+    classifier: &dyn FallClassifier,
     camera: Option<&PinholeCamera>,
     range: (f64, f64),
     search: ViewSearch,
@@ -239,7 +264,7 @@ fn process(
             (det.persons, view)
         }
     };
-    let verdicts: Vec<Verdict> = persons.iter().map(|p| rules.decide(p).verdict).collect();
+    let verdicts: Vec<Verdict> = persons.iter().map(|p| classifier.classify(p)).collect();
     if let Some(dir) = &args.annotate {
         let stem = path.file_stem().and_then(|s| s.to_str()).unwrap_or("image");
         let out = dir.join(format!("{stem}.png"));

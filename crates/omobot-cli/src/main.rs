@@ -5,10 +5,15 @@ mod alert_cmd;
 mod bench;
 mod data_path;
 mod detect;
+mod eval_falls;
 mod fit_motors;
 mod model_path;
 mod plot;
+mod pose_runs;
+mod robustness;
+mod train_mlp;
 mod trajectory;
+mod workers;
 
 use clap::{Parser, Subcommand};
 
@@ -30,6 +35,12 @@ enum Command {
     FitMotors(fit_motors::FitMotorsArgs),
     /// The circle experiment: open-loop control with and without system identification.
     Trajectory(trajectory::TrajectoryArgs),
+    /// Evaluate fall detection on a labelled dataset: every model × viewpoint × classifier.
+    EvalFalls(eval_falls::EvalFallsArgs),
+    /// Train the 34-20-20-2 fall MLP on a dataset's labelled boxes.
+    TrainMlp(train_mlp::TrainMlpArgs),
+    /// Pose accuracy under a camera pitched down by θ (COCO keypoints).
+    Robustness(robustness::RobustnessArgs),
     /// Send a test alert or retry the outbox.
     #[command(subcommand)]
     Alert(alert_cmd::AlertCommand),
@@ -42,6 +53,9 @@ fn main() -> std::process::ExitCode {
         Command::Bench(args) => bench::run(args),
         Command::FitMotors(args) => fit_motors::run(args),
         Command::Trajectory(args) => trajectory::run(args),
+        Command::EvalFalls(args) => eval_falls::run(args),
+        Command::TrainMlp(args) => train_mlp::run(args),
+        Command::Robustness(args) => robustness::run(args),
         Command::Alert(cmd) => alert_cmd::run(cmd),
     };
     match result {

@@ -19,16 +19,29 @@ fn model_dirs() -> Vec<PathBuf> {
     dirs
 }
 
+/// Default fall-MLP weights file name, inside a `models/` folder.
+pub const DEFAULT_MLP: &str = "fall-mlp.json";
+
+fn find_in_models(name: &str, flag: &str) -> anyhow::Result<PathBuf> {
+    model_dirs()
+        .into_iter()
+        .map(|d| d.join(name))
+        .find(|p| p.is_file())
+        .ok_or_else(|| anyhow::anyhow!("models/{name} not found near the current folder or the executable; pass {flag} PATH"))
+}
+
 /// The model to use: the one given, or the first `models/yolo11n-pose-dynamic.onnx` found.
 pub fn resolve_model(given: Option<&Path>) -> anyhow::Result<PathBuf> {
-    if let Some(p) = given {
-        return Ok(p.to_path_buf());
+    match given {
+        Some(p) => Ok(p.to_path_buf()),
+        None => find_in_models(DEFAULT_MODEL, "--model"),
     }
-    for dir in model_dirs() {
-        let p = dir.join(DEFAULT_MODEL);
-        if p.is_file() {
-            return Ok(p);
-        }
+}
+
+/// The fall MLP to use: the one given, or the committed `models/fall-mlp.json`.
+pub fn resolve_mlp(given: Option<&Path>) -> anyhow::Result<PathBuf> {
+    match given {
+        Some(p) => Ok(p.to_path_buf()),
+        None => find_in_models(DEFAULT_MLP, "--mlp"),
     }
-    anyhow::bail!("no model given and models/{DEFAULT_MODEL} not found near the current folder or the executable; pass --model PATH")
 }

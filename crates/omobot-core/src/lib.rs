@@ -18,4 +18,6 @@ pub use camera::{CameraError, Distortion, OMOBOT_CAMERA_HFOV_RAD, PinholeCamera}
 pub use homography::{Homography, plane_induced_homography};
 pub use person::{BoxXyxy, COCO_KEYPOINT_NAMES, Keypoint, KeypointIndex, NUM_KEYPOINTS, Person, SKELETON};
 pub use scan::{LaserScan, RangeBounds, range_bounds_in_fov};
-pub use viewpoint::{ViewSample, ViewpointConfig, ViewpointError, VirtualPitch, sample_views, viewpoint_homography};
+pub use viewpoint::{
+    ViewSample, ViewpointConfig, ViewpointError, VirtualPitch, camera_for_image, orbit_pitch_homography, sample_views, viewpoint_homography,
+};

@@ -185,6 +185,52 @@ pub fn sample_views(
         .collect()
 }
 
+/// The robot camera for an image of `width`×`height`: a calibration rescaled to that size, or, when
+/// there is none, a camera with the Omobot camera's horizontal field of view
+/// ([`crate::OMOBOT_CAMERA_HFOV_RAD`]) and the principal point at the centre.
+pub fn camera_for_image(calibration: Option<&PinholeCamera>, width: u32, height: u32) -> Result<PinholeCamera, crate::CameraError> {
+    match calibration {
+        Some(c) => c.scaled_to(width, height),
+        None => PinholeCamera::from_hfov(crate::OMOBOT_CAMERA_HFOV_RAD, width, height),
+    }
+}
+
+/// The homography of the pitch-robustness experiment: the camera orbits the point on its optical
+/// axis at `distance_m` (the person plane n̂ = (0, 0, 1), h = d) and pitches down by `pitch_rad`,
+/// so that point stays at the principal point while the plane is seen from above. The new centre
+/// is C₂ = (0, −d·sin θ, d·(1 − cos θ)), R the pitch-down rotation of this module, t = −R·C₂.
+///
+/// ```
+/// use approx::assert_relative_eq;
+/// use nalgebra::Point2;
+/// use omobot_core::{PinholeCamera, orbit_pitch_homography};
+/// let cam = PinholeCamera::new(500.0, 500.0, 320.0, 240.0, 640, 480).unwrap();
+/// let h = orbit_pitch_homography(&cam, 30f64.to_radians(), 3.0).unwrap();
+/// let c = h.apply(&Point2::new(320.0, 240.0)).unwrap();
+/// assert_relative_eq!(c.x, 320.0, epsilon = 1e-9);
+/// assert_relative_eq!(c.y, 240.0, epsilon = 1e-9);
+/// // θ = 0 is the identity.
+/// let id = orbit_pitch_homography(&cam, 0.0, 3.0).unwrap();
+/// let p = id.apply(&Point2::new(10.0, 400.0)).unwrap();
+/// assert_relative_eq!(p.x, 10.0, epsilon = 1e-9);
+/// assert_relative_eq!(p.y, 400.0, epsilon = 1e-9);
+/// ```
+pub fn orbit_pitch_homography(camera: &PinholeCamera, pitch_rad: f64, distance_m: f64) -> Result<Homography, ViewpointError> {
+    if !(distance_m.is_finite() && distance_m > 0.0) {
+        return Err(ViewpointError::BadRange { min_m: distance_m, max_m: distance_m });
+    }
+    if !pitch_rad.is_finite() || pitch_rad.abs() >= std::f64::consts::FRAC_PI_2 {
+        return Err(ViewpointError::BadConfig(format!("pitch {pitch_rad} rad must be finite and within ±π/2")));
+    }
+    let (s, c) = pitch_rad.sin_cos();
+    let r = Matrix3::new(1.0, 0.0, 0.0, 0.0, c, -s, 0.0, s, c);
+    let centre_2 = Vector3::new(0.0, -distance_m * s, distance_m * (1.0 - c));
+    let t = -(r * centre_2);
+    plane_induced_homography(&camera.k(), &camera.k(), &r, &t, &Vector3::z(), distance_m)
+        .and_then(Homography::new)
+        .ok_or(ViewpointError::Degenerate { distance_m })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -220,6 +266,24 @@ mod tests {
         let expected = Point2::new(u2.x / u2.z, u2.y / u2.z);
         let got = v.homography.apply(&u1).unwrap();
         assert!((got - expected).norm() < 1e-6);
+    }
+
+    #[test]
+    fn orbit_keeps_plane_points_consistent_with_projection() {
+        let c = cam();
+        let theta = 0.6f64;
+        let d = 3.0;
+        let h = orbit_pitch_homography(&c, theta, d).unwrap();
+        let p = Vector3::new(0.4, -0.7, d);
+        let u1 = c.k() * p;
+        let (s, co) = theta.sin_cos();
+        let r = Matrix3::new(1.0, 0.0, 0.0, 0.0, co, -s, 0.0, s, co);
+        let x2 = r * (p - Vector3::new(0.0, -d * s, d * (1.0 - co)));
+        let u2 = c.k() * x2;
+        let got = h.apply(&Point2::new(u1.x / u1.z, u1.y / u1.z)).unwrap();
+        assert!((got - Point2::new(u2.x / u2.z, u2.y / u2.z)).norm() < 1e-6);
+        assert!(orbit_pitch_homography(&c, 2.0, d).is_err());
+        assert!(orbit_pitch_homography(&c, 0.1, 0.0).is_err());
     }
 
     #[test]

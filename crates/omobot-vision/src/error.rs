@@ -67,4 +67,7 @@ pub enum VisionError {
     /// A parameter is out of range.
     #[error("invalid parameter: {0}")]
     InvalidParameter(String),
+    /// A classifier weights file is missing, malformed or has the wrong shape.
+    #[error("fall classifier: {0}")]
+    InvalidClassifier(String),
 }

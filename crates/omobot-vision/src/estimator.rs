@@ -176,6 +176,16 @@ impl PoseEstimator {
         Ok(self.postprocess(&out, &geom, &views).pop().unwrap_or_default())
     }
 
+    /// Detects persons in the image warped by `view` (source pixels → virtual pixels, the virtual
+    /// image having the source's size), in the warped image's pixels: what the model sees when the
+    /// camera is moved as `view` says. Used by the pitch-robustness experiment.
+    pub fn detect_warped(&mut self, image: &RgbImage, view: &Homography) -> Result<Vec<Person>, VisionError> {
+        let (w, h) = self.input_size();
+        let (batch, geom) = self.prepare(image, &[Some(view)], w, h);
+        let out = self.infer(batch.view())?;
+        Ok(self.postprocess(&out, &geom, &[None]).pop().unwrap_or_default())
+    }
+
     fn run_views(&mut self, image: &RgbImage, views: &[Option<&Homography>], w: u32, h: u32) -> Result<Vec<Vec<Person>>, VisionError> {
         let (batch, geom) = self.prepare(image, views, w, h);
         let out = self.infer(batch.view())?;

@@ -1,0 +1,393 @@
+//! Training of the paper's 34-20-20-2 fall MLP ([`omobot_vision::FallMlp`]): full-batch Adam on the
+//! softmax cross-entropy with a small L2 penalty, He-initialised from a seed, with early stopping on
+//! the validation loss (the weights of the best validation epoch are kept). The numerics are
+//! `ndarray` matrix products; the whole run is deterministic for a seed.
+
+use ndarray::{Array1, Array2, Axis};
+use omobot_vision::{DenseLayer, FallMlp, MLP_ARCHITECTURE, MLP_FORMAT, MLP_INPUTS};
+use rand::Rng;
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use rand_distr::StandardNormal;
+use serde::{Deserialize, Serialize};
+
+/// Errors from training.
+#[derive(Debug, thiserror::Error, PartialEq)]
+pub enum TrainError {
+    /// The training or validation set is empty or has only one class.
+    #[error("training data: {0}")]
+    Data(String),
+    /// A hyper-parameter is out of range.
+    #[error("training parameter: {0}")]
+    Parameter(String),
+}
+
+/// One labelled person: box-normalised features ([`omobot_vision::box_normalised_features`]) and truth.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TrainingExample {
+    /// The 34 box-normalised keypoint coordinates.
+    pub features: [f32; MLP_INPUTS],
+    /// The person has fallen.
+    pub fallen: bool,
+}
+
+/// Hyper-parameters.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct TrainConfig {
+    /// Seed of the weight initialisation.
+    pub seed: u64,
+    /// Adam step size.
+    pub learning_rate: f64,
+    /// Upper bound on epochs (full passes).
+    pub max_epochs: usize,
+    /// Stop after this many epochs without a better validation loss.
+    pub patience: usize,
+    /// L2 penalty on the weights (not the biases).
+    pub weight_decay: f64,
+    /// Add each training example mirrored left↔right (x negated, left and right keypoints swapped).
+    pub mirror: bool,
+    /// Extra copies of each training example (and its mirror) with keypoints dropped at random.
+    pub dropout_copies: usize,
+    /// Chance that a keypoint is dropped (set to the box centre) in those copies.
+    pub dropout_probability: f64,
+    /// Keypoint score threshold stored with the model (the rules classifier's, 0.5).
+    pub keypoint_score_threshold: f32,
+    /// Person score threshold stored with the model (0.5).
+    pub verdict_score_threshold: f32,
+}
+
+impl Default for TrainConfig {
+    fn default() -> Self {
+        Self {
+            seed: 42,
+            learning_rate: 0.003,
+            max_epochs: 4000,
+            patience: 300,
+            weight_decay: 1e-4,
+            mirror: true,
+            dropout_copies: 2,
+            dropout_probability: 0.15,
+            keypoint_score_threshold: 0.5,
+            verdict_score_threshold: 0.5,
+        }
+    }
+}
+
+/// What happened during training.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TrainReport {
+    /// Epoch (1-based) whose weights were kept.
+    pub best_epoch: usize,
+    /// Epochs run before stopping.
+    pub epochs_run: usize,
+    /// Training loss at the best epoch.
+    pub train_loss: f64,
+    /// Validation loss at the best epoch.
+    pub val_loss: f64,
+    /// (train loss, validation loss) per epoch.
+    pub history: Vec<(f64, f64)>,
+}
+
+struct Net {
+    w: Vec<Array2<f64>>,
+    b: Vec<Array1<f64>>,
+}
+
+struct Cache {
+    a: Vec<Array2<f64>>, // inputs to each layer (a[0] = X)
+    z: Vec<Array2<f64>>, // pre-activations
+}
+
+fn softmax_rows(z: &Array2<f64>) -> Array2<f64> {
+    let mut p = z.clone();
+    for mut row in p.axis_iter_mut(Axis(0)) {
+        let m = row.fold(f64::MIN, |a, &b| a.max(b));
+        row.mapv_inplace(|v| (v - m).exp());
+        let s = row.sum();
+        row.mapv_inplace(|v| v / s);
+    }
+    p
+}
+
+impl Net {
+    fn init(seed: u64) -> Self {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let mut w = Vec::new();
+        let mut b = Vec::new();
+        for pair in MLP_ARCHITECTURE.windows(2) {
+            let (n_in, n_out) = (pair[0], pair[1]);
+            let std = (2.0 / n_in as f64).sqrt();
+            w.push(Array2::from_shape_fn((n_out, n_in), |_| std * rng.sample::<f64, _>(StandardNormal)));
+            b.push(Array1::zeros(n_out));
+        }
+        Self { w, b }
+    }
+
+    fn forward(&self, x: &Array2<f64>) -> (Array2<f64>, Cache) {
+        let mut a = vec![x.clone()];
+        let mut z = Vec::new();
+        let last = self.w.len() - 1;
+        for (i, (w, b)) in self.w.iter().zip(&self.b).enumerate() {
+            let zi = a[i].dot(&w.t()) + b;
+            let ai = if i < last { zi.mapv(|v| v.max(0.0)) } else { zi.clone() };
+            z.push(zi);
+            a.push(ai);
+        }
+        let logits = a.pop().unwrap_or_else(|| Array2::zeros((x.nrows(), 2)));
+        (softmax_rows(&logits), Cache { a, z })
+    }
+
+    fn loss(&self, x: &Array2<f64>, y: &Array2<f64>) -> f64 {
+        let (p, _) = self.forward(x);
+        cross_entropy(&p, y)
+    }
+}
+
+fn cross_entropy(p: &Array2<f64>, y: &Array2<f64>) -> f64 {
+    let n = p.nrows().max(1) as f64;
+    -(p.mapv(|v| v.max(1e-12).ln()) * y).sum() / n
+}
+
+struct Adam {
+    m_w: Vec<Array2<f64>>,
+    v_w: Vec<Array2<f64>>,
+    m_b: Vec<Array1<f64>>,
+    v_b: Vec<Array1<f64>>,
+    t: i32,
+}
+
+impl Adam {
+    fn new(net: &Net) -> Self {
+        Self {
+            m_w: net.w.iter().map(|w| Array2::zeros(w.raw_dim())).collect(),
+            v_w: net.w.iter().map(|w| Array2::zeros(w.raw_dim())).collect(),
+            m_b: net.b.iter().map(|b| Array1::zeros(b.raw_dim())).collect(),
+            v_b: net.b.iter().map(|b| Array1::zeros(b.raw_dim())).collect(),
+            t: 0,
+        }
+    }
+
+    fn step(&mut self, net: &mut Net, gw: &[Array2<f64>], gb: &[Array1<f64>], lr: f64) {
+        const B1: f64 = 0.9;
+        const B2: f64 = 0.999;
+        const EPS: f64 = 1e-8;
+        self.t += 1;
+        let c1 = 1.0 - B1.powi(self.t);
+        let c2 = 1.0 - B2.powi(self.t);
+        for i in 0..net.w.len() {
+            self.m_w[i] = &self.m_w[i] * B1 + &gw[i] * (1.0 - B1);
+            self.v_w[i] = &self.v_w[i] * B2 + &gw[i].mapv(|g| g * g) * (1.0 - B2);
+            let upd = ndarray::Zip::from(&self.m_w[i]).and(&self.v_w[i]).map_collect(|m, v| lr * (m / c1) / ((v / c2).sqrt() + EPS));
+            net.w[i] -= &upd;
+            self.m_b[i] = &self.m_b[i] * B1 + &gb[i] * (1.0 - B1);
+            self.v_b[i] = &self.v_b[i] * B2 + &gb[i].mapv(|g| g * g) * (1.0 - B2);
+            let upd = ndarray::Zip::from(&self.m_b[i]).and(&self.v_b[i]).map_collect(|m, v| lr * (m / c1) / ((v / c2).sqrt() + EPS));
+            net.b[i] -= &upd;
+        }
+    }
+}
+
+fn gradients(net: &Net, x: &Array2<f64>, y: &Array2<f64>, weight_decay: f64) -> (f64, Vec<Array2<f64>>, Vec<Array1<f64>>) {
+    let (p, cache) = net.forward(x);
+    let loss = cross_entropy(&p, y);
+    let n = x.nrows().max(1) as f64;
+    let layers = net.w.len();
+    let mut gw = vec![Array2::zeros((0, 0)); layers];
+    let mut gb = vec![Array1::zeros(0); layers];
+    let mut dz = (&p - y) / n;
+    for i in (0..layers).rev() {
+        gw[i] = dz.t().dot(&cache.a[i]) + &net.w[i] * weight_decay;
+        gb[i] = dz.sum_axis(Axis(0));
+        if i > 0 {
+            let da = dz.dot(&net.w[i]);
+            dz = da * cache.z[i - 1].mapv(|v| if v > 0.0 { 1.0 } else { 0.0 });
+        }
+    }
+    (loss, gw, gb)
+}
+
+/// COCO keypoint pairs swapped by a left↔right mirror.
+const MIRROR_PAIRS: [(usize, usize); 8] = [(1, 2), (3, 4), (5, 6), (7, 8), (9, 10), (11, 12), (13, 14), (15, 16)];
+
+/// The example seen in a mirror: x negated, left and right keypoints swapped.
+///
+/// ```
+/// use omobot_eval::{TrainingExample, mirrored};
+/// let mut f = [0.0f32; 34];
+/// f[2 * 5] = 0.3; // left shoulder x
+/// let m = mirrored(&TrainingExample { features: f, fallen: true });
+/// assert_eq!(m.features[2 * 6], -0.3); // now the right shoulder, mirrored
+/// assert_eq!(m.features[2 * 5], 0.0);
+/// ```
+pub fn mirrored(e: &TrainingExample) -> TrainingExample {
+    let mut f = e.features;
+    for k in 0..MLP_INPUTS / 2 {
+        f[2 * k] = -f[2 * k];
+    }
+    for (a, b) in MIRROR_PAIRS {
+        f.swap(2 * a, 2 * b);
+        f.swap(2 * a + 1, 2 * b + 1);
+    }
+    TrainingExample { features: f, fallen: e.fallen }
+}
+
+/// The training set with the configured augmentation (mirror, keypoint dropout), seeded.
+fn augmented(train: &[TrainingExample], config: &TrainConfig) -> Vec<TrainingExample> {
+    let mut base: Vec<TrainingExample> = train.to_vec();
+    if config.mirror {
+        base.extend(train.iter().map(mirrored));
+    }
+    let mut rng = ChaCha8Rng::seed_from_u64(config.seed ^ 0x5eed_d809);
+    let mut out = base.clone();
+    for _ in 0..config.dropout_copies {
+        for e in &base {
+            let mut f = e.features;
+            for k in 0..MLP_INPUTS / 2 {
+                if rng.random_bool(config.dropout_probability.clamp(0.0, 1.0)) {
+                    f[2 * k] = 0.0;
+                    f[2 * k + 1] = 0.0;
+                }
+            }
+            out.push(TrainingExample { features: f, fallen: e.fallen });
+        }
+    }
+    out
+}
+
+fn matrices(examples: &[TrainingExample], mean: &[f64], std: &[f64]) -> (Array2<f64>, Array2<f64>) {
+    let x = Array2::from_shape_fn((examples.len(), MLP_INPUTS), |(r, c)| (f64::from(examples[r].features[c]) - mean[c]) / std[c]);
+    let y = Array2::from_shape_fn((examples.len(), 2), |(r, c)| if (c == 1) == examples[r].fallen { 1.0 } else { 0.0 });
+    (x, y)
+}
+
+fn check_data(name: &str, examples: &[TrainingExample]) -> Result<(), TrainError> {
+    if examples.is_empty() {
+        return Err(TrainError::Data(format!("the {name} set is empty")));
+    }
+    if examples.iter().any(|e| e.features.iter().any(|f| !f.is_finite())) {
+        return Err(TrainError::Data(format!("the {name} set has a non-finite feature")));
+    }
+    Ok(())
+}
+
+/// Trains the MLP on `train`, stopping early on the loss over `val`.
+pub fn train_mlp(train: &[TrainingExample], val: &[TrainingExample], config: &TrainConfig) -> Result<(FallMlp, TrainReport), TrainError> {
+    check_data("training", train)?;
+    check_data("validation", val)?;
+    let positives = train.iter().filter(|e| e.fallen).count();
+    if positives == 0 || positives == train.len() {
+        return Err(TrainError::Data("the training set has only one class".into()));
+    }
+    if !(config.learning_rate.is_finite() && config.learning_rate > 0.0) || config.max_epochs == 0 || !config.weight_decay.is_finite() {
+        return Err(TrainError::Parameter("learning rate must be > 0, max epochs ≥ 1, weight decay finite".into()));
+    }
+    let train = &augmented(train, config);
+    let n = train.len() as f64;
+    let mean: Vec<f64> = (0..MLP_INPUTS).map(|c| train.iter().map(|e| f64::from(e.features[c])).sum::<f64>() / n).collect();
+    let std: Vec<f64> = (0..MLP_INPUTS)
+        .map(|c| {
+            let var = train.iter().map(|e| (f64::from(e.features[c]) - mean[c]).powi(2)).sum::<f64>() / n;
+            if var.sqrt() > 1e-6 { var.sqrt() } else { 1.0 }
+        })
+        .collect();
+    let (xt, yt) = matrices(train, &mean, &std);
+    let (xv, yv) = matrices(val, &mean, &std);
+    let mut net = Net::init(config.seed);
+    let mut adam = Adam::new(&net);
+    let mut best = (f64::INFINITY, 0usize, 0.0f64, net.w.clone(), net.b.clone());
+    let mut history = Vec::new();
+    for epoch in 1..=config.max_epochs {
+        let (train_loss, gw, gb) = gradients(&net, &xt, &yt, config.weight_decay);
+        adam.step(&mut net, &gw, &gb, config.learning_rate);
+        let val_loss = net.loss(&xv, &yv);
+        history.push((train_loss, val_loss));
+        if val_loss < best.0 {
+            best = (val_loss, epoch, train_loss, net.w.clone(), net.b.clone());
+        } else if epoch - best.1 >= config.patience {
+            break;
+        }
+    }
+    let (val_loss, best_epoch, train_loss, w, b) = best;
+    let layers = w
+        .iter()
+        .zip(&b)
+        .map(|(w, b)| DenseLayer {
+            weights: w.outer_iter().map(|r| r.iter().map(|&v| v as f32).collect()).collect(),
+            bias: b.iter().map(|&v| v as f32).collect(),
+        })
+        .collect();
+    let mlp = FallMlp {
+        format: MLP_FORMAT.into(),
+        keypoint_score_threshold: config.keypoint_score_threshold,
+        verdict_score_threshold: config.verdict_score_threshold,
+        feature_mean: mean.iter().map(|&v| v as f32).collect(),
+        feature_std: std.iter().map(|&v| v as f32).collect(),
+        layers,
+        training: serde_json::Value::Null,
+    };
+    let epochs_run = history.len();
+    Ok((mlp, TrainReport { best_epoch, epochs_run, train_loss, val_loss, history }))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn example(rng: &mut ChaCha8Rng, fallen: bool) -> TrainingExample {
+        let noise = rand_distr::Normal::new(0.0, 0.05).unwrap();
+        let mut f = [0.0f32; MLP_INPUTS];
+        for (i, v) in f.iter_mut().enumerate() {
+            // Fallen: keypoints spread along x; upright: along y.
+            let along = (i / 2) as f64 / 17.0 - 0.5;
+            let base = if (i % 2 == 0) == fallen { along } else { 0.0 };
+            *v = (base + rand_distr::Distribution::sample(&noise, rng)) as f32;
+        }
+        TrainingExample { features: f, fallen }
+    }
+
+    fn set(seed: u64, n: usize) -> Vec<TrainingExample> {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        (0..n).map(|i| example(&mut rng, i.is_multiple_of(2))).collect()
+    }
+
+    #[test]
+    fn learns_a_separable_problem_deterministically() {
+        let cfg = TrainConfig { max_epochs: 300, patience: 50, ..Default::default() };
+        let (mlp, report) = train_mlp(&set(1, 200), &set(2, 60), &cfg).unwrap();
+        assert!(mlp.validate().is_ok());
+        assert!(report.val_loss < 0.1, "val loss {}", report.val_loss);
+        let (again, report2) = train_mlp(&set(1, 200), &set(2, 60), &cfg).unwrap();
+        assert_eq!(mlp, again);
+        assert_eq!(report, report2);
+    }
+
+    #[test]
+    fn gradients_match_finite_differences() {
+        let data = set(3, 20);
+        let mean = vec![0.0; MLP_INPUTS];
+        let std = vec![1.0; MLP_INPUTS];
+        let (x, y) = matrices(&data, &mean, &std);
+        let mut net = Net::init(7);
+        let (_, gw, _) = gradients(&net, &x, &y, 0.0);
+        for (layer, r, c) in [(0usize, 3usize, 5usize), (1, 2, 7), (2, 1, 4)] {
+            let h = 1e-6;
+            net.w[layer][[r, c]] += h;
+            let up = net.loss(&x, &y);
+            net.w[layer][[r, c]] -= 2.0 * h;
+            let down = net.loss(&x, &y);
+            net.w[layer][[r, c]] += h;
+            let numeric = (up - down) / (2.0 * h);
+            assert!((numeric - gw[layer][[r, c]]).abs() < 1e-6, "layer {layer}: {numeric} vs {}", gw[layer][[r, c]]);
+        }
+    }
+
+    #[test]
+    fn refuses_bad_data() {
+        assert!(matches!(train_mlp(&[], &set(1, 4), &TrainConfig::default()), Err(TrainError::Data(_))));
+        let one_class: Vec<_> = set(1, 10).into_iter().filter(|e| e.fallen).collect();
+        assert!(train_mlp(&one_class, &set(2, 4), &TrainConfig::default()).is_err());
+        let mut nan = set(1, 10);
+        nan[0].features[0] = f32::NAN;
+        assert!(train_mlp(&nan, &set(2, 4), &TrainConfig::default()).is_err());
+    }
+}
