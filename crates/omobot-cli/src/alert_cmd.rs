@@ -102,6 +102,18 @@ fn sink(args: &SinkArgs) -> anyhow::Result<Box<dyn AlertSink>> {
     })
 }
 
+/// A sink for the patrol: SMTP when a URL is given, else `.eml` files in `eml_dir`.
+pub fn build_sink(from: &str, to: &[String], smtp_url: Option<&str>, eml_dir: &std::path::Path) -> anyhow::Result<Box<dyn AlertSink>> {
+    let mail = MailSettings::parse(from, to)?;
+    Ok(match smtp_url {
+        Some(url) => {
+            let creds = credentials_from("OMOBOT_SMTP_USER", "OMOBOT_SMTP_PASSWORD", None)?;
+            Box::new(SmtpSink::from_url(url, creds, mail, None)?)
+        }
+        None => Box::new(EmlDirSink::new(eml_dir, mail)?),
+    })
+}
+
 fn flush(args: &SinkArgs, outbox: &Outbox, force: bool) -> anyhow::Result<ExitCode> {
     let mut s = sink(args)?;
     let report = if force { outbox.flush_all(s.as_mut(), now_unix_s())? } else { outbox.flush(s.as_mut(), now_unix_s())? };

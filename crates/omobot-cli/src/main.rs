@@ -8,6 +8,7 @@ mod detect;
 mod eval_falls;
 mod fit_motors;
 mod model_path;
+mod patrol;
 mod plot;
 mod pose_runs;
 mod robustness;
@@ -41,6 +42,8 @@ enum Command {
     TrainMlp(train_mlp::TrainMlpArgs),
     /// Pose accuracy under a camera pitched down by θ (COCO keypoints).
     Robustness(robustness::RobustnessArgs),
+    /// Patrol rounds on the built-in simulator (default world: the built-in home) or the robot.
+    Patrol(patrol::PatrolArgs),
     /// Send a test alert or retry the outbox.
     #[command(subcommand)]
     Alert(alert_cmd::AlertCommand),
@@ -56,6 +59,7 @@ fn main() -> std::process::ExitCode {
         Command::EvalFalls(args) => eval_falls::run(args),
         Command::TrainMlp(args) => train_mlp::run(args),
         Command::Robustness(args) => robustness::run(args),
+        Command::Patrol(args) => patrol::run(args),
         Command::Alert(cmd) => alert_cmd::run(cmd),
     };
     match result {

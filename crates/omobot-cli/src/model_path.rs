@@ -45,3 +45,8 @@ pub fn resolve_mlp(given: Option<&Path>) -> anyhow::Result<PathBuf> {
         None => find_in_models(DEFAULT_MLP, "--mlp"),
     }
 }
+
+/// A file or folder of this checkout (e.g. `assets/images`): looked up like the models.
+pub fn find_in_checkout(relative: &str) -> Option<PathBuf> {
+    model_dirs().into_iter().filter_map(|d| d.parent().map(|p| p.join(relative))).find(|p| p.exists())
+}

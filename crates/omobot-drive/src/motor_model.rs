@@ -230,6 +230,47 @@ pub struct WheelMotorModels {
 }
 
 impl WheelMotorModels {
+    /// Speed-form models `ω = b + c/u` from per-wheel coefficients (FL, FR, RL, RR) for each
+    /// direction, with the standard dead band and saturation.
+    pub fn from_speed_coefficients(b_pos: [f64; 4], c_pos: [f64; 4], b_neg: [f64; 4], c_neg: [f64; 4]) -> Self {
+        let fit = |b: f64, c: f64| HyperbolaFit {
+            form: ModelForm::Speed,
+            b,
+            c,
+            b_std_err: f64::NAN,
+            c_std_err: f64::NAN,
+            rms_residual: f64::NAN,
+            r_squared: f64::NAN,
+            n: 0,
+        };
+        let wheels = [0, 1, 2, 3].map(|w| MotorModel {
+            positive: fit(b_pos[w], c_pos[w]),
+            negative: fit(b_neg[w], c_neg[w]),
+            dead_band_pwm: DEAD_BAND_PWM,
+            max_pwm: MAX_PWM,
+        });
+        Self { form: ModelForm::Speed, wheels }
+    }
+
+    /// The calibration the Omobot robot ships in its `omobot.yaml` (`bp`/`ap` for positive PWM,
+    /// `bn`/`an` for negative, `ω = b + a/u`): the motors of the simulator when no log is given.
+    ///
+    /// ```
+    /// use omobot_drive::WheelMotorModels;
+    /// let m = WheelMotorModels::omobot_published();
+    /// let full = m.wheels[0].speed_for_pwm(255.0);
+    /// assert!(full > 3.5 && full < 4.0); // ≈ 36 rpm
+    /// assert_eq!(m.wheels[0].speed_for_pwm(20.0), 0.0); // dead band
+    /// ```
+    pub fn omobot_published() -> Self {
+        Self::from_speed_coefficients(
+            [4.39476, 4.21889, 4.44955, 4.29408],
+            [-160.009, -146.00019, -176.47135, -149.16155],
+            [-4.35132, -4.51622, -4.20662, -4.50658],
+            [-162.88575, -170.41074, -159.15366, -160.36608],
+        )
+    }
+
     /// Fits every wheel and direction of a log.
     pub fn fit(log: &MotorLog, form: ModelForm) -> Result<Self, FitError> {
         let source_name = log.source.display().to_string();

@@ -38,6 +38,12 @@ impl MeasuredCurve {
         (points.len() >= 2).then_some(Self { points })
     }
 
+    /// The curve of a motor model, sampled every 5 PWM over ±255 (dead band and saturation included).
+    pub fn from_model(model: &crate::MotorModel) -> Self {
+        let points = (-51..=51).map(|k| f64::from(k * 5)).map(|u| (u, model.speed_for_pwm(u))).collect();
+        Self { points }
+    }
+
     /// Steady speed for a PWM: 0 inside the dead band, linear between logged points, clamped at the ends.
     pub fn speed_for_pwm(&self, pwm: f64) -> f64 {
         if !pwm.is_finite() || pwm.abs() < DEAD_BAND_PWM {
@@ -85,6 +91,20 @@ impl DriveSim {
         Some(Self {
             geometry,
             curves: [a, b, c, d],
+            wheels: WheelSpeeds::default(),
+            pose: Pose2::default(),
+            tau_s: 0.05,
+            noise,
+            rng: ChaCha8Rng::seed_from_u64(seed),
+        })
+    }
+
+    /// A simulator whose wheels follow given curves (e.g. [`MeasuredCurve::from_model`]).
+    pub fn from_curves(geometry: MecanumGeometry, curves: [MeasuredCurve; 4], noise_frac: f64, seed: u64) -> Option<Self> {
+        let noise = Normal::new(0.0, noise_frac.abs()).ok()?;
+        Some(Self {
+            geometry,
+            curves,
             wheels: WheelSpeeds::default(),
             pose: Pose2::default(),
             tau_s: 0.05,
