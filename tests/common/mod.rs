@@ -31,3 +31,16 @@ pub fn require(available: bool, what: &str) -> bool {
     }
     available
 }
+
+/// Copies a folder tree (to make a broken variant of a committed fixture).
+pub fn copy_dir(from: &std::path::Path, to: &std::path::Path) {
+    std::fs::create_dir_all(to).unwrap_or_else(|e| panic!("creating {}: {e}", to.display()));
+    for e in std::fs::read_dir(from).unwrap_or_else(|e| panic!("reading {}: {e}", from.display())).flatten() {
+        let target = to.join(e.file_name());
+        if e.path().is_dir() {
+            copy_dir(&e.path(), &target);
+        } else {
+            std::fs::copy(e.path(), &target).unwrap_or_else(|e| panic!("copying to {}: {e}", target.display()));
+        }
+    }
+}

@@ -16,7 +16,7 @@ use plotters::prelude::*;
 
 use crate::detect::{Pov, Search};
 use crate::model_path::{resolve_mlp, resolve_model};
-use crate::plot::{init_fonts, plot_err};
+use crate::plot::{finish, init_fonts, plot_err};
 use crate::pose_runs::{ImagePose, PoseSettings, run_poses};
 use crate::workers::{progress_bar, worker_count};
 
@@ -446,13 +446,5 @@ fn plot_accuracy(report: &EvalReport, path: &Path) -> anyhow::Result<()> {
             }))
             .map_err(plot_err(path))?;
     }
-    chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::LowerRight)
-        .background_style(WHITE)
-        .border_style(BLACK)
-        .draw()
-        .map_err(plot_err(path))?;
-    root.present().map_err(plot_err(path))?;
-    Ok(())
+    finish(&mut chart, &root, SeriesLabelPosition::LowerRight, path)
 }

@@ -23,7 +23,7 @@ use serde::Deserialize;
 use crate::detect::Pov;
 use crate::eval_falls::ClassifierArg;
 use crate::model_path::{find_in_checkout, resolve_mlp, resolve_model};
-use crate::plot::{init_fonts, plot_err};
+use crate::plot::{finish, init_fonts, plot_err};
 
 #[derive(Args)]
 pub struct PatrolArgs {
@@ -430,15 +430,7 @@ fn plot<B: RobotBackend>(patrol: &Patrol<B>, reports: &[RoundReport], truth: &Si
                 + Text::new(name.clone(), (6, -14), ("sans-serif", 15))
         }))
         .map_err(plot_err(path))?;
-    chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::UpperRight)
-        .background_style(WHITE)
-        .border_style(BLACK)
-        .draw()
-        .map_err(plot_err(path))?;
-    root.present().map_err(plot_err(path))?;
-    Ok(())
+    finish(&mut chart, &root, SeriesLabelPosition::UpperRight, path)
 }
 
 fn patrol_landmarks(l: &Landmarks) -> Vec<(String, f64, f64)> {

@@ -15,3 +15,20 @@ pub fn init_fonts() {
 pub fn plot_err<E: std::fmt::Display>(path: &std::path::Path) -> impl Fn(E) -> anyhow::Error + '_ {
     move |e| anyhow::anyhow!("plotting {}: {e}", path.display())
 }
+
+/// Draws the legend at `position` in the workspace's style and writes the PNG.
+pub fn finish<'a, DB, CT>(
+    chart: &mut plotters::chart::ChartContext<'a, DB, CT>,
+    root: &plotters::drawing::DrawingArea<DB, plotters::coord::Shift>,
+    position: plotters::chart::SeriesLabelPosition,
+    path: &std::path::Path,
+) -> anyhow::Result<()>
+where
+    DB: plotters::prelude::DrawingBackend + 'a,
+    CT: plotters::coord::CoordTranslate,
+{
+    use plotters::style::{BLACK, WHITE};
+    chart.configure_series_labels().position(position).background_style(WHITE).border_style(BLACK).draw().map_err(plot_err(path))?;
+    root.present().map_err(plot_err(path))?;
+    Ok(())
+}

@@ -16,7 +16,7 @@ use plotters::prelude::*;
 use serde::Serialize;
 
 use crate::model_path::resolve_model;
-use crate::plot::{init_fonts, plot_err};
+use crate::plot::{finish, init_fonts, plot_err};
 use crate::workers::{parallel_map, progress_bar, worker_count};
 
 #[derive(Args)]
@@ -246,15 +246,7 @@ fn plot(rows: &[PitchRow], shown: &[usize], path: &Path, distance_m: f64) -> any
         .map_err(plot_err(path))?
         .label("box AP50")
         .legend(|(x, y)| PathElement::new([(x, y), (x + 20, y)], RED.stroke_width(3)));
-    chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::LowerLeft)
-        .background_style(WHITE)
-        .border_style(BLACK)
-        .draw()
-        .map_err(plot_err(path))?;
-    root.present().map_err(plot_err(path))?;
-    Ok(())
+    finish(&mut chart, &root, SeriesLabelPosition::LowerLeft, path)
 }
 
 #[cfg(test)]

@@ -15,19 +15,6 @@ fn omobot() -> Command {
     Command::new(env!("CARGO_BIN_EXE_omobot"))
 }
 
-fn copy_dir(from: &Path, to: &Path) {
-    std::fs::create_dir_all(to).unwrap();
-    for e in std::fs::read_dir(from).unwrap() {
-        let e = e.unwrap();
-        let target = to.join(e.file_name());
-        if e.path().is_dir() {
-            copy_dir(&e.path(), &target);
-        } else {
-            std::fs::copy(e.path(), target).unwrap();
-        }
-    }
-}
-
 fn data() -> Option<PathBuf> {
     let d = common::data_dir();
     common::require(d.is_some(), "the shared data folder (OMOBOT_DATA or ../shared/data)").then_some(d).flatten()
@@ -59,7 +46,7 @@ fn check_report(out: &Path, variants: usize) -> serde_json::Value {
 fn example_dataset_with_a_corrupt_image_is_reported_and_evaluated() {
     let dir = tempfile::tempdir().unwrap();
     let ds = dir.path().join("ds");
-    copy_dir(&common::root().join("datasets/examples/folders"), &ds);
+    common::copy_dir(&common::root().join("datasets/examples/folders"), &ds);
     std::fs::write(ds.join("fall/broken.png"), b"\x89PNG\r\n\x1a\nnot really").unwrap();
     let out = dir.path().join("out");
     let run = omobot().arg("eval-falls").arg(&ds).arg("--out").arg(&out).args(["--jobs", "2"]).output().unwrap();

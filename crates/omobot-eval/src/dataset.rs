@@ -365,6 +365,21 @@ pub fn detect_format(path: &Path) -> Option<DatasetFormat> {
     ["manifest.csv", "image_labels.csv", "labels.csv"].iter().any(|n| path.join(n).is_file()).then_some(DatasetFormat::Csv)
 }
 
+/// Reads a YOLO label file; its bad lines, or its absence, become problems.
+fn read_boxes(path: &Path, problems: &mut Vec<DatasetProblem>) -> Option<Vec<LabelledBox>> {
+    match std::fs::read_to_string(path) {
+        Ok(text) => {
+            let (b, p) = parse_yolo_labels(&text, &path.display().to_string());
+            problems.extend(p);
+            Some(b)
+        }
+        Err(e) => {
+            problems.push(DatasetProblem { place: path.display().to_string(), message: format!("cannot read label file: {e}") });
+            None
+        }
+    }
+}
+
 fn load_folders(root: &Path, classes: ClassMap) -> Result<Dataset, DatasetError> {
     let mut samples = Vec::new();
     let not_fall = not_fall_dir(root).ok_or_else(|| DatasetError::UnknownLayout(root.to_path_buf()))?;
@@ -406,17 +421,7 @@ fn load_yolo(root: &Path, classes: ClassMap) -> Result<Dataset, DatasetError> {
     for path in images_under(&images_dir)? {
         let inner = path.strip_prefix(&images_dir).unwrap_or(&path).with_extension("txt");
         let label_path = yroot.join("labels").join(inner);
-        let boxes = match std::fs::read_to_string(&label_path) {
-            Ok(text) => {
-                let (b, p) = parse_yolo_labels(&text, &label_path.display().to_string());
-                problems.extend(p);
-                Some(b)
-            }
-            Err(e) => {
-                problems.push(DatasetProblem { place: label_path.display().to_string(), message: format!("no label file: {e}") });
-                None
-            }
-        };
+        let boxes = read_boxes(&label_path, &mut problems);
         let name = relative_name(&path, &yroot);
         let (csv_label, group) = csv_rows.get(&name).cloned().unwrap_or((None, None));
         let file_name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
@@ -459,20 +464,11 @@ fn load_csv(path: &Path, classes: ClassMap) -> Result<Dataset, DatasetError> {
             continue;
         };
         let image_path = base.join(image.trim());
-        let boxes = cols.label_file.and_then(|c| row.get(c)).filter(|f| !f.trim().is_empty()).and_then(|f| {
-            let lp = base.join(f.trim());
-            match std::fs::read_to_string(&lp) {
-                Ok(text) => {
-                    let (b, p) = parse_yolo_labels(&text, &lp.display().to_string());
-                    problems.extend(p);
-                    Some(b)
-                }
-                Err(e) => {
-                    problems.push(DatasetProblem { place: lp.display().to_string(), message: format!("cannot read label file: {e}") });
-                    None
-                }
-            }
-        });
+        let boxes = cols
+            .label_file
+            .and_then(|c| row.get(c))
+            .filter(|f| !f.trim().is_empty())
+            .and_then(|f| read_boxes(&base.join(f.trim()), &mut problems));
         let group = cols.group.and_then(|g| row.get(g)).filter(|g| !g.trim().is_empty()).cloned();
         samples.push(Sample { name: image.trim().replace('\\', "/"), path: image_path, fallen, group, boxes });
     }

@@ -4,7 +4,7 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 use omobot_eval::{ClassMap, Dataset, DatasetError, DatasetFormat, GroupSplit, Part, detect_format};
 use proptest::prelude::*;
@@ -14,19 +14,6 @@ mod common;
 
 fn examples() -> PathBuf {
     common::root().join("datasets/examples")
-}
-
-fn copy_dir(from: &Path, to: &Path) {
-    std::fs::create_dir_all(to).unwrap();
-    for e in std::fs::read_dir(from).unwrap() {
-        let e = e.unwrap();
-        let target = to.join(e.file_name());
-        if e.path().is_dir() {
-            copy_dir(&e.path(), &target);
-        } else {
-            std::fs::copy(e.path(), target).unwrap();
-        }
-    }
 }
 
 #[test]
@@ -71,7 +58,7 @@ fn csv_manifest_with_groups_and_boxes() {
 #[test]
 fn broken_rows_and_label_lines_are_reported_and_the_rest_loads() {
     let dir = tempfile::tempdir().unwrap();
-    copy_dir(&examples().join("csv"), dir.path());
+    common::copy_dir(&examples().join("csv"), dir.path());
     let manifest = dir.path().join("manifest.csv");
     let mut text = std::fs::read_to_string(&manifest).unwrap();
     text += "img/3.png,perhaps,cam1,\n\"unterminated,fall\n";
@@ -83,7 +70,7 @@ fn broken_rows_and_label_lines_are_reported_and_the_rest_loads() {
     assert!(ds.problems.iter().any(|p| p.place.ends_with("1.txt:2")), "{:?}", ds.problems);
 
     let yolo = tempfile::tempdir().unwrap();
-    copy_dir(&examples().join("yolo"), yolo.path());
+    common::copy_dir(&examples().join("yolo"), yolo.path());
     std::fs::remove_file(yolo.path().join("labels/fall000.txt")).unwrap();
     let ds = Dataset::open(yolo.path(), None, ClassMap::default()).unwrap();
     assert_eq!(ds.samples.len(), 4);

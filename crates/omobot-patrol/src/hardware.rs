@@ -62,6 +62,20 @@ pub struct HardwareBackend {
     pub decode_errors: usize,
 }
 
+/// Everything a port has now (reads until it times out or would block).
+fn read_available(port: &mut dyn Port, device: &str) -> Result<Vec<u8>, BackendError> {
+    let mut out = Vec::new();
+    let mut buf = [0u8; 512];
+    loop {
+        match port.read(&mut buf) {
+            Ok(0) => return Ok(out),
+            Ok(n) => out.extend_from_slice(&buf[..n]),
+            Err(e) if matches!(e.kind(), std::io::ErrorKind::TimedOut | std::io::ErrorKind::WouldBlock) => return Ok(out),
+            Err(e) => return Err(BackendError::Device { device: device.to_string(), reason: e.to_string() }),
+        }
+    }
+}
+
 fn open(port: &(String, u32)) -> Result<Box<dyn Port>, BackendError> {
     let p = serialport::new(&port.0, port.1)
         .timeout(Duration::from_millis(5))
@@ -99,42 +113,23 @@ impl HardwareBackend {
     }
 
     fn pump(&mut self) -> Result<(), BackendError> {
-        let mut buf = [0u8; 512];
-        loop {
-            match self.encoder.read(&mut buf) {
-                Ok(0) => break,
-                Ok(n) => {
-                    for r in self.encoder_decoder.push(&buf[..n]) {
-                        match r {
-                            Ok(s) => {
-                                self.odom = self.config.geometry.forward(&s.wheel_speeds(self.config.geometry.wheel_radius_m));
-                                self.voltage_v = s.voltage_raw * self.config.volts_per_count;
-                            }
-                            Err(_) => self.decode_errors += 1,
-                        }
-                    }
+        for r in self.encoder_decoder.push(&read_available(self.encoder.as_mut(), &self.config.encoder_port.0)?) {
+            match r {
+                Ok(s) => {
+                    self.odom = self.config.geometry.forward(&s.wheel_speeds(self.config.geometry.wheel_radius_m));
+                    self.voltage_v = s.voltage_raw * self.config.volts_per_count;
                 }
-                Err(e) if matches!(e.kind(), std::io::ErrorKind::TimedOut | std::io::ErrorKind::WouldBlock) => break,
-                Err(e) => return Err(BackendError::Device { device: self.config.encoder_port.0.clone(), reason: e.to_string() }),
+                Err(_) => self.decode_errors += 1,
             }
         }
-        loop {
-            match self.lidar.read(&mut buf) {
-                Ok(0) => break,
-                Ok(n) => {
-                    for r in self.lidar_decoder.push(&buf[..n]) {
-                        match r {
-                            Ok(packet) => {
-                                for (a, p) in packet.angles_rad().iter().zip(&packet.points) {
-                                    self.add_point(*a, f64::from(p.distance_mm) / 1000.0);
-                                }
-                            }
-                            Err(_) => self.decode_errors += 1,
-                        }
+        for r in self.lidar_decoder.push(&read_available(self.lidar.as_mut(), &self.config.lidar_port.0)?) {
+            match r {
+                Ok(packet) => {
+                    for (a, p) in packet.angles_rad().iter().zip(&packet.points) {
+                        self.add_point(*a, f64::from(p.distance_mm) / 1000.0);
                     }
                 }
-                Err(e) if matches!(e.kind(), std::io::ErrorKind::TimedOut | std::io::ErrorKind::WouldBlock) => break,
-                Err(e) => return Err(BackendError::Device { device: self.config.lidar_port.0.clone(), reason: e.to_string() }),
+                Err(_) => self.decode_errors += 1,
             }
         }
         Ok(())
