@@ -64,7 +64,8 @@ pub fn parse_range(text: &str) -> anyhow::Result<Vec<f64>> {
         if n > 10_000 {
             bail!("range `{text}` has too many values");
         }
-        return Ok((0..=n).map(|i| a + s * i as f64).collect());
+        // Rounded to 1e-9 so that 0.05·3 prints as 0.15.
+        return Ok((0..=n).map(|i| ((a + s * i as f64) * 1e9).round() / 1e9).collect());
     }
     text.split(',').map(num).collect()
 }
@@ -195,14 +196,14 @@ pub fn run(args: RobustnessArgs) -> anyhow::Result<ExitCode> {
         println!("{line} {:>8.3} {:>6.2} {:>8.3}", r.best_f1, r.best_threshold, r.box_ap50);
     }
     let mut csv_header = vec!["pitch_deg".to_string()];
-    csv_header.extend(thresholds.iter().map(|t| format!("f1@{t:.2}")));
+    csv_header.extend(thresholds.iter().map(|t| format!("f1@{t:.3}")));
     csv_header.extend(["best_f1".into(), "best_threshold".into(), "box_ap50".into()]);
     let csv_rows: Vec<Vec<String>> = rows
         .iter()
         .map(|r| {
             let mut v = vec![format!("{}", r.pitch_deg)];
             v.extend(r.f1.iter().map(|f| format!("{f:.4}")));
-            v.extend([format!("{:.4}", r.best_f1), format!("{}", r.best_threshold), format!("{:.4}", r.box_ap50)]);
+            v.extend([format!("{:.4}", r.best_f1), format!("{:.3}", r.best_threshold), format!("{:.4}", r.box_ap50)]);
             v
         })
         .collect();

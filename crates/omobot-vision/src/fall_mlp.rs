@@ -253,6 +253,20 @@ mod tests {
         assert!(FallMlp::from_json("not json").is_err());
     }
 
+    proptest::proptest! {
+        #[test]
+        fn weights_parser_never_panics(s in "\\PC{0,300}") {
+            let _ = FallMlp::from_json(&s);
+        }
+
+        #[test]
+        fn classify_never_panics_on_odd_persons(x in proptest::num::f32::ANY, score in proptest::num::f32::ANY) {
+            let mut p = person(x, score);
+            p.bbox.x2 = x;
+            let _ = tiny().classify(&p);
+        }
+    }
+
     #[test]
     fn features_ignore_position_and_scale() {
         let mut a = person(80.0, 0.9);
