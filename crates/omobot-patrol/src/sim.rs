@@ -102,6 +102,10 @@ pub struct SimBackend {
     images: ImageBank,
     last_wheels: WheelSpeeds,
     moving: bool,
+    encoder_noise: Normal<f64>,
+    lidar_noise: Normal<f64>,
+    /// Decoded photos by file (a viewpoint shows the same photo again).
+    photo_cache: std::collections::HashMap<std::path::PathBuf, image::RgbImage>,
     /// Collisions so far (each blocked step counts once).
     pub collisions: usize,
     /// True trajectory: (t, x, y, θ), every 0.5 s.
@@ -144,7 +148,11 @@ impl SimBackend {
                 )));
             }
         }
+        let setup = |e: rand_distr::NormalError| BackendError::Setup(e.to_string());
         Ok(Self {
+            encoder_noise: Normal::new(0.0, 0.01).map_err(setup)?,
+            lidar_noise: Normal::new(0.0, config.lidar_noise_m.abs()).map_err(setup)?,
+            photo_cache: std::collections::HashMap::new(),
             controller: SysIdController { models: config.motors, max_pwm: 255.0 },
             battery: config.battery,
             rng: ChaCha8Rng::seed_from_u64(config.seed.wrapping_add(1)),
@@ -255,10 +263,10 @@ impl RobotBackend for SimBackend {
         self.moving = w.iter().any(|v| v.abs() > 0.05);
         let on_dock = self.on_dock();
         self.battery.step(dt_s, self.moving, on_dock);
-        let noise = Normal::new(0.0, 0.01).map_err(|e| BackendError::Setup(e.to_string()))?;
-        let measured = WheelSpeeds::from_array(
-            [0, 1, 2, 3].map(|i| w[i] * (1.0 + self.config.encoder_scale_error[i]) + noise.sample(&mut self.rng) * w[i].abs().min(1.0)),
-        );
+        let measured =
+            WheelSpeeds::from_array([0, 1, 2, 3].map(|i| {
+                w[i] * (1.0 + self.config.encoder_scale_error[i]) + self.encoder_noise.sample(&mut self.rng) * w[i].abs().min(1.0)
+            }));
         let mean = WheelSpeeds::from_array([0, 1, 2, 3].map(|i| 0.5 * (measured.to_array()[i] + self.last_wheels.to_array()[i])));
         self.last_wheels = measured;
         if ((self.time_s / 0.5).floor() - ((self.time_s - dt_s) / 0.5).floor()) >= 1.0 {
@@ -277,13 +285,12 @@ impl RobotBackend for SimBackend {
         );
         let n = self.config.lidar_beams.max(8);
         let inc = std::f64::consts::TAU / n as f64;
-        let noise = Normal::new(0.0, self.config.lidar_noise_m.abs()).map_err(|e| BackendError::Setup(e.to_string()))?;
         let (rmin, rmax) = self.config.lidar_range_m;
         let ranges = (0..n)
             .map(|k| {
                 let a = -std::f64::consts::PI + k as f64 * inc;
                 let r = self.cast(o, pose.theta_rad + a, rmax, true);
-                if r >= rmax || self.rng.random_bool(0.01) { f64::INFINITY } else { (r + noise.sample(&mut self.rng)).max(rmin) }
+                if r >= rmax || self.rng.random_bool(0.01) { f64::INFINITY } else { (r + self.lidar_noise.sample(&mut self.rng)).max(rmin) }
             })
             .collect();
         Ok(Some(LaserScan {
@@ -306,7 +313,15 @@ impl RobotBackend for SimBackend {
         // The same photo for the same viewpoint (0.25 m cells, 45° sectors).
         let key = ((pose.x_m / 0.25).round() as i64, (pose.y_m / 0.25).round() as i64, (pose.theta_rad / 0.785).round() as i64, k);
         let path = self.images.pick(person.state, self.config.seed, key).ok_or_else(|| BackendError::Setup("no photo".into()))?;
-        let image = omobot_vision::load_rgb(&path).map_err(|e| BackendError::Device { device: "camera".into(), reason: e.to_string() })?;
+        let image = match self.photo_cache.get(&path) {
+            Some(img) => img.clone(),
+            None => {
+                let img =
+                    omobot_vision::load_rgb(&path).map_err(|e| BackendError::Device { device: "camera".into(), reason: e.to_string() })?;
+                self.photo_cache.insert(path.clone(), img.clone());
+                img
+            }
+        };
         self.photos_shown.push((self.time_s, path.display().to_string()));
         Ok(Some(Frame { image, source: Some(path) }))
     }
