@@ -5,14 +5,14 @@
 //! Runs alternate between the measured variant and its baseline so that machine noise hits both;
 //! medians are reported.
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
 
 use anyhow::Context;
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
-use omobot_core::{OMOBOT_CAMERA_HFOV_RAD, PinholeCamera, ViewSample, ViewpointConfig, sample_views};
+use omobot_core::{ViewSample, ViewpointConfig, sample_views_for_image};
 use omobot_vision::{BackendChoice, DetectConfig, FallClassifier, FallRules, PoseEstimator, Verdict, ViewSearch, load_rgb};
 
 use crate::model_path::resolve_model;
@@ -58,30 +58,7 @@ fn ms(d: Duration) -> f64 {
 }
 
 fn views_for(w: u32, h: u32, args: &BenchArgs) -> anyhow::Result<Vec<ViewSample>> {
-    let cam = PinholeCamera::from_hfov(OMOBOT_CAMERA_HFOV_RAD, w, h)?;
-    Ok(sample_views(&cam, &cam, &ViewpointConfig::default(), args.range_m[0], args.range_m[1], args.samples)?)
-}
-
-fn images_under(dir: &Path) -> Vec<PathBuf> {
-    let mut out = Vec::new();
-    let mut stack = vec![dir.to_path_buf()];
-    while let Some(d) = stack.pop() {
-        let Ok(entries) = std::fs::read_dir(&d) else { continue };
-        for e in entries.flatten() {
-            let p = e.path();
-            if p.is_dir() {
-                stack.push(p);
-            } else if p
-                .extension()
-                .and_then(|x| x.to_str())
-                .is_some_and(|x| matches!(x.to_ascii_lowercase().as_str(), "jpg" | "jpeg" | "png"))
-            {
-                out.push(p);
-            }
-        }
-    }
-    out.sort();
-    out
+    Ok(sample_views_for_image(None, w, h, &ViewpointConfig::default(), args.range_m[0], args.range_m[1], args.samples)?)
 }
 
 pub fn run(args: BenchArgs) -> anyhow::Result<ExitCode> {
@@ -155,7 +132,7 @@ pub fn run(args: BenchArgs) -> anyhow::Result<ExitCode> {
     );
 
     if let Some(dir) = &args.agreement {
-        let mut files = images_under(dir);
+        let mut files = omobot_vision::image_files(dir).with_context(|| format!("listing {}", dir.display()))?;
         if args.limit > 0 {
             files.truncate(args.limit);
         }

@@ -7,8 +7,8 @@ use anyhow::{Context, bail};
 use clap::{Args, ValueEnum};
 use indicatif::{ProgressBar, ProgressStyle};
 use omobot_core::{
-    LaserScan, OMOBOT_CAMERA_HFOV_RAD, PinholeCamera, ViewSample, ViewpointConfig, VirtualPitch, camera_for_image, range_bounds_in_fov,
-    sample_views,
+    LaserScan, OMOBOT_CAMERA_HFOV_RAD, PinholeCamera, ViewSample, ViewpointConfig, VirtualPitch, range_bounds_in_fov,
+    sample_views_for_image,
 };
 use omobot_vision::{
     BackendChoice, DecodeParams, DetectConfig, FallClassifier, FallMlp, FallRules, PoseEstimator, Verdict, ViewSearch, annotate, load_rgb,
@@ -170,7 +170,6 @@ fn views_for(
     height: u32,
     range: (f64, f64),
 ) -> anyhow::Result<Vec<ViewSample>> {
-    let cam = camera_for_image(camera, width, height)?;
     let config = ViewpointConfig {
         robot_camera_height_m: args.robot_height_m,
         virtual_camera_height_m: args.human_height_m,
@@ -179,7 +178,7 @@ fn views_for(
             None => VirtualPitch::LookAtPlaneCentre,
         },
     };
-    Ok(sample_views(&cam, &cam, &config, range.0, range.1, args.samples)?)
+    Ok(sample_views_for_image(camera, width, height, &config, range.0, range.1, args.samples)?)
 }
 
 pub fn run(args: DetectArgs) -> anyhow::Result<ExitCode> {

@@ -236,12 +236,14 @@ pub fn run(args: EvalFallsArgs) -> anyhow::Result<ExitCode> {
     let models: Vec<PathBuf> = if args.models.is_empty() { vec![resolve_model(None)?] } else { args.models.clone() };
     let settings = args.pose.settings()?;
     let mut classifiers: Vec<(ClassifierArg, Box<dyn FallClassifier + Sync>)> = Vec::new();
+    let mut mlp_path = None;
     for c in dedup(&args.classifier) {
         match c {
             ClassifierArg::Rules => classifiers.push((c, Box::new(FallRules::default()))),
             ClassifierArg::Mlp => {
                 let path = resolve_mlp(args.mlp.as_deref())?;
                 classifiers.push((c, Box::new(FallMlp::load(&path)?)));
+                mlp_path = Some(path);
             }
         }
     }
@@ -302,8 +304,8 @@ pub fn run(args: EvalFallsArgs) -> anyhow::Result<ExitCode> {
     distinct_groups.sort_unstable();
     distinct_groups.dedup();
     let mut settings_words = args.pose.describe();
-    if args.classifier.contains(&ClassifierArg::Mlp) {
-        settings_words.insert("mlp".into(), resolve_mlp(args.mlp.as_deref()).map(|p| model_name(&p)).unwrap_or_default());
+    if let Some(p) = &mlp_path {
+        settings_words.insert("mlp".into(), model_name(p));
     }
     let report = EvalReport {
         dataset: DatasetSummary {

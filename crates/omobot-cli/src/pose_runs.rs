@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 
 use anyhow::Context;
 use indicatif::ProgressBar;
-use omobot_core::{Person, ViewpointConfig, camera_for_image, sample_views};
+use omobot_core::{Person, ViewpointConfig, sample_views_for_image};
 use omobot_vision::{BackendChoice, DetectConfig, PoseEstimator, ViewSearch, load_rgb};
 
 use crate::detect::Pov;
@@ -51,8 +51,8 @@ fn pose_one(estimator: &mut PoseEstimator, path: &Path, pov: Pov, settings: &Pos
     let persons = match pov {
         Pov::Robot => estimator.detect(&image)?,
         Pov::Human => {
-            let cam = camera_for_image(None, image.width(), image.height())?;
-            let views = sample_views(&cam, &cam, &settings.viewpoint, settings.range_m.0, settings.range_m.1, settings.samples)?;
+            let (lo, hi) = settings.range_m;
+            let views = sample_views_for_image(None, image.width(), image.height(), &settings.viewpoint, lo, hi, settings.samples)?;
             estimator.detect_views(&image, &views, settings.search)?.persons
         }
     };

@@ -114,11 +114,7 @@ pub fn run(args: TrainMlpArgs) -> anyhow::Result<ExitCode> {
     // Validation metrics: per person, and per image (robot viewpoint) against the rules.
     let mut person_conf = Confusion::default();
     for e in &val {
-        let mut x = e.features;
-        for ((v, m), s) in x.iter_mut().zip(&mlp.feature_mean).zip(&mlp.feature_std) {
-            *v = (*v - m) / s;
-        }
-        person_conf.add(e.fallen, mlp.probabilities(&x)[1] > 0.5);
+        person_conf.add(e.fallen, mlp.probabilities(&mlp.standardise(e.features))[1] > 0.5);
     }
     let (mut image_mlp, mut image_rules) = (Confusion::default(), Confusion::default());
     if let Some(results) = &robot_poses {

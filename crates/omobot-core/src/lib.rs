@@ -19,5 +19,6 @@ pub use homography::{Homography, plane_induced_homography};
 pub use person::{BoxXyxy, COCO_KEYPOINT_NAMES, Keypoint, KeypointIndex, NUM_KEYPOINTS, Person, SKELETON};
 pub use scan::{LaserScan, RangeBounds, range_bounds_in_fov};
 pub use viewpoint::{
-    ViewSample, ViewpointConfig, ViewpointError, VirtualPitch, camera_for_image, orbit_pitch_homography, sample_views, viewpoint_homography,
+    ViewSample, ViewpointConfig, ViewpointError, VirtualPitch, camera_for_image, orbit_pitch_homography, sample_views,
+    sample_views_for_image, viewpoint_homography,
 };

@@ -195,6 +195,27 @@ pub fn camera_for_image(calibration: Option<&PinholeCamera>, width: u32, height:
     }
 }
 
+/// The views for one image of `width`×`height`: [`sample_views`] with the camera of
+/// [`camera_for_image`] as both the robot's and the virtual camera.
+///
+/// ```
+/// use omobot_core::{ViewpointConfig, sample_views_for_image};
+/// let views = sample_views_for_image(None, 640, 480, &ViewpointConfig::default(), 1.0, 4.0, 5).unwrap();
+/// assert_eq!(views.len(), 5);
+/// ```
+pub fn sample_views_for_image(
+    calibration: Option<&PinholeCamera>,
+    width: u32,
+    height: u32,
+    config: &ViewpointConfig,
+    min_m: f64,
+    max_m: f64,
+    count: usize,
+) -> Result<Vec<ViewSample>, ViewpointError> {
+    let cam = camera_for_image(calibration, width, height).map_err(|e| ViewpointError::BadConfig(e.to_string()))?;
+    sample_views(&cam, &cam, config, min_m, max_m, count)
+}
+
 /// The homography of the pitch-robustness experiment: the camera orbits the point on its optical
 /// axis at `distance_m` (the person plane n̂ = (0, 0, 1), h = d) and pitches down by `pitch_rad`,
 /// so that point stays at the principal point while the plane is seen from above. The new centre

@@ -1,7 +1,7 @@
 //! Labelled fall datasets in three layouts: class folders, YOLO (`images/` + `labels/`) and a CSV
 //! manifest; the layout is detected from what is on disk or named by the caller.
 //!
-//! - **Folders**: `<root>/fall/**` and `<root>/not-fall/**` (also `not_fall`, `notfall`, `no-fall`).
+//! - **Folders**: `<root>/fall/**` and `<root>/not-fall/**` (JPEG or PNG) (also `not_fall`, `notfall`, `no-fall`).
 //!   A sub-folder directly under a class folder names the sample's group (a recording sequence).
 //! - **YOLO**: `<root>/images/**` with `<root>/labels/**/<stem>.txt` (`class cx cy w h`, normalised),
 //!   or the same one folder down (the Kaggle set's `fall_dataset/`). The image label comes from a
@@ -162,33 +162,15 @@ pub struct Dataset {
     pub problems: Vec<DatasetProblem>,
 }
 
-const IMAGE_EXTENSIONS: [&str; 4] = ["jpg", "jpeg", "png", "bmp"];
 const NOT_FALL_DIRS: [&str; 5] = ["not-fall", "not_fall", "notfall", "no-fall", "not fall"];
-
-fn is_image(path: &Path) -> bool {
-    path.extension().and_then(|e| e.to_str()).is_some_and(|e| IMAGE_EXTENSIONS.contains(&e.to_ascii_lowercase().as_str()))
-}
 
 fn unreadable(path: &Path, e: impl std::fmt::Display) -> DatasetError {
     DatasetError::Unreadable { path: path.to_path_buf(), reason: e.to_string() }
 }
 
-/// All image files under `dir`, recursively, sorted.
+/// All decodable image files under `dir`, recursively, sorted.
 fn images_under(dir: &Path) -> Result<Vec<PathBuf>, DatasetError> {
-    let mut out = Vec::new();
-    let mut stack = vec![dir.to_path_buf()];
-    while let Some(d) = stack.pop() {
-        for entry in std::fs::read_dir(&d).map_err(|e| unreadable(&d, e))? {
-            let path = entry.map_err(|e| unreadable(&d, e))?.path();
-            if path.is_dir() {
-                stack.push(path);
-            } else if is_image(&path) {
-                out.push(path);
-            }
-        }
-    }
-    out.sort();
-    Ok(out)
+    omobot_vision::image_files(dir).map_err(|e| unreadable(dir, e))
 }
 
 fn relative_name(path: &Path, root: &Path) -> String {

@@ -198,7 +198,7 @@ impl RobotBackend for HardwareBackend {
         let newest = std::fs::read_dir(dir)
             .map_err(|e| BackendError::Device { device: dir.display().to_string(), reason: e.to_string() })?
             .filter_map(|e| e.ok())
-            .filter(|e| e.path().extension().and_then(|x| x.to_str()).is_some_and(|x| matches!(x, "jpg" | "jpeg" | "png")))
+            .filter(|e| omobot_vision::is_image_file(&e.path()))
             .filter_map(|e| e.metadata().ok().and_then(|m| m.modified().ok()).map(|t| (t, e.path())))
             .max_by_key(|(t, _)| *t);
         match newest {

@@ -2,9 +2,7 @@
 //! over the plane distances the LiDAR sees in the camera's field of view, or the robot's own
 //! view) and a fall verdict per person from the configured classifier.
 
-use omobot_core::{
-    LaserScan, OMOBOT_CAMERA_HFOV_RAD, Person, PinholeCamera, ViewpointConfig, camera_for_image, range_bounds_in_fov, sample_views,
-};
+use omobot_core::{LaserScan, OMOBOT_CAMERA_HFOV_RAD, Person, PinholeCamera, ViewpointConfig, range_bounds_in_fov, sample_views_for_image};
 use omobot_vision::{FallClassifier, PoseEstimator, Verdict, ViewSearch, VisionError};
 
 /// Which viewpoint the detector uses.
@@ -70,10 +68,16 @@ impl FallDetector {
                     .and_then(|s| range_bounds_in_fov(s, 0.0, hfov))
                     .map(|b| (b.min_m.max(0.3), b.max_m.max(b.min_m.max(0.3))))
                     .unwrap_or(self.fallback_range_m);
-                let cam = camera_for_image(self.camera.as_ref(), image.width(), image.height())
-                    .map_err(|e| VisionError::InvalidParameter(e.to_string()))?;
-                let views = sample_views(&cam, &cam, &ViewpointConfig::default(), range.0, range.1, self.samples)
-                    .map_err(|e| VisionError::InvalidParameter(e.to_string()))?;
+                let views = sample_views_for_image(
+                    self.camera.as_ref(),
+                    image.width(),
+                    image.height(),
+                    &ViewpointConfig::default(),
+                    range.0,
+                    range.1,
+                    self.samples,
+                )
+                .map_err(|e| VisionError::InvalidParameter(e.to_string()))?;
                 (self.estimator.detect_views(image, &views, self.search)?.persons, Some(range))
             }
         };

@@ -103,6 +103,8 @@ pub struct SimBackend {
     last_wheels: WheelSpeeds,
     moving: bool,
     encoder_noise: Normal<f64>,
+    /// The people's body circles (x, y, r), fixed for the run.
+    person_circles: Vec<(f64, f64, f64)>,
     lidar_noise: Normal<f64>,
     /// Decoded photos by file (a viewpoint shows the same photo again).
     photo_cache: std::collections::HashMap<std::path::PathBuf, image::RgbImage>,
@@ -153,6 +155,7 @@ impl SimBackend {
             encoder_noise: Normal::new(0.0, 0.01).map_err(setup)?,
             lidar_noise: Normal::new(0.0, config.lidar_noise_m.abs()).map_err(setup)?,
             photo_cache: std::collections::HashMap::new(),
+            person_circles: world.people.iter().flat_map(|p| p.circles()).collect(),
             controller: SysIdController { models: config.motors, max_pwm: 255.0 },
             battery: config.battery,
             rng: ChaCha8Rng::seed_from_u64(config.seed.wrapping_add(1)),
@@ -195,7 +198,7 @@ impl SimBackend {
         if self.truth_field.distance_at(p.x_m, p.y_m) < r {
             return true;
         }
-        self.world.people.iter().flat_map(|q| q.circles()).any(|(x, y, pr)| (x - p.x_m).hypot(y - p.y_m) < r + pr)
+        self.person_circles.iter().any(|&(x, y, pr)| (x - p.x_m).hypot(y - p.y_m) < r + pr)
     }
 
     /// Distance along a ray to the first wall or person, up to `max_m`.
@@ -214,7 +217,7 @@ impl SimBackend {
             t += (dist - 0.5 * res).max(0.25 * res);
         }
         if include_people {
-            for c in self.world.people.iter().flat_map(|p| p.circles()) {
+            for &c in &self.person_circles {
                 if let Some(tp) = ray_circle(o, d, c) {
                     hit = hit.min(tp);
                 }

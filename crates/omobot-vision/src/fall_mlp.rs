@@ -160,13 +160,17 @@ impl FallMlp {
         std::fs::write(path, text + "\n").map_err(|e| VisionError::InvalidClassifier(format!("cannot write {}: {e}", path.display())))
     }
 
-    /// The standardised network input for a person.
-    pub fn features(&self, person: &Person) -> [f32; MLP_INPUTS] {
-        let mut f = box_normalised_features(person, self.keypoint_score_threshold);
-        for ((v, m), s) in f.iter_mut().zip(&self.feature_mean).zip(&self.feature_std) {
+    /// Standardises box-normalised features with the training set's mean and deviation.
+    pub fn standardise(&self, mut features: [f32; MLP_INPUTS]) -> [f32; MLP_INPUTS] {
+        for ((v, m), s) in features.iter_mut().zip(&self.feature_mean).zip(&self.feature_std) {
             *v = (*v - m) / s;
         }
-        f
+        features
+    }
+
+    /// The standardised network input for a person.
+    pub fn features(&self, person: &Person) -> [f32; MLP_INPUTS] {
+        self.standardise(box_normalised_features(person, self.keypoint_score_threshold))
     }
 
     /// Class probabilities `[not fallen, fallen]` for a standardised input.

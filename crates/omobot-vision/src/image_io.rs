@@ -1,6 +1,6 @@
 //! Loading images from disk into RGB8 buffers with errors that name the file.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use image::RgbImage;
 
@@ -14,6 +14,29 @@ use crate::error::VisionError;
 pub fn load_rgb(path: &Path) -> Result<RgbImage, VisionError> {
     let bytes = std::fs::read(path).map_err(|source| VisionError::ImageRead { path: path.to_path_buf(), source })?;
     decode_rgb(&bytes).map_err(|reason| VisionError::ImageDecode { path: path.to_path_buf(), reason })
+}
+
+/// Whether a file name has an extension this crate decodes (jpg, jpeg, png; any case).
+pub fn is_image_file(path: &Path) -> bool {
+    path.extension().and_then(|e| e.to_str()).is_some_and(|e| matches!(e.to_ascii_lowercase().as_str(), "jpg" | "jpeg" | "png"))
+}
+
+/// Every decodable image file under `dir`, recursively, sorted.
+pub fn image_files(dir: &Path) -> std::io::Result<Vec<PathBuf>> {
+    let mut out = Vec::new();
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        for entry in std::fs::read_dir(&d)? {
+            let path = entry?.path();
+            if path.is_dir() {
+                stack.push(path);
+            } else if is_image_file(&path) {
+                out.push(path);
+            }
+        }
+    }
+    out.sort();
+    Ok(out)
 }
 
 /// Decodes an in-memory image to RGB8; the error is a human-readable reason.

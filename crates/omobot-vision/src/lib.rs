@@ -24,5 +24,5 @@ pub use error::VisionError;
 pub use estimator::{DetectConfig, PoseEstimator, ViewChoice, ViewDetection, ViewSearch};
 pub use fall::{FallClassifier, FallDecision, FallRules, SideCheck, Verdict};
 pub use fall_mlp::{DenseLayer, FallMlp, MLP_ARCHITECTURE, MLP_FORMAT, MLP_INPUTS, box_normalised_features};
-pub use image_io::load_rgb;
+pub use image_io::{image_files, is_image_file, load_rgb};
 pub use preprocess::{LetterboxGeometry, PAD_VALUE, fill_input};
