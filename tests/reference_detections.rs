@@ -50,7 +50,7 @@ fn check(backend: BackendChoice, model: &str) {
 }
 
 fn ort_available() -> bool {
-    common::require(omobot::vision::runtime::find_onnxruntime().is_ok(), "an ONNX Runtime library (pip install onnxruntime)")
+    common::require(omobot::vision::find_onnxruntime().is_ok(), "an ONNX Runtime library (pip install onnxruntime)")
 }
 
 #[test]

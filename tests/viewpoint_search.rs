@@ -9,7 +9,7 @@ use omobot::core::{PinholeCamera, ViewpointConfig, sample_views};
 use omobot::vision::{BackendChoice, DetectConfig, PoseEstimator, ViewSearch, load_rgb};
 
 fn estimator() -> Option<PoseEstimator> {
-    let backend = if omobot::vision::runtime::find_onnxruntime().is_ok() {
+    let backend = if omobot::vision::find_onnxruntime().is_ok() {
         BackendChoice::OnnxRuntime
     } else if cfg!(feature = "tract") {
         BackendChoice::Tract

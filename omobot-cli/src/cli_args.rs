@@ -1,0 +1,174 @@
+//! Command-line argument groups shared by several commands (datasets, pose runs, value lists),
+//! mapped onto the libraries' types. Choice enums come from the libraries (`clap` features).
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, bail};
+use clap::Args;
+use omobot_eval::{ClassMap, Dataset, DatasetFormat, GroupSplit, PoseRunSpec};
+use omobot_vision::{BackendChoice, DecodeParams, DetectConfig, HumanView, MAX_VIEWS, Pov, SearchKind, ViewPolicy, ViewSearch};
+
+/// Dataset options (`eval-falls`, `train-mlp`).
+#[derive(Args, Clone)]
+pub struct DatasetArgs {
+    /// Dataset: a folder (fall/ + not-fall/, or images/ + labels/) or a CSV manifest.
+    pub dataset: PathBuf,
+    /// Dataset layout (default: detected).
+    #[arg(long, value_enum)]
+    pub format: Option<DatasetFormat>,
+    /// YOLO class ids that mean "fallen" (the Kaggle set: 0 fall, 1 walking, 2 sitting).
+    #[arg(long, value_delimiter = ',', default_value = "0")]
+    pub fall_classes: Vec<u32>,
+    /// Seed of the group split.
+    #[arg(long, default_value_t = 42)]
+    pub split_seed: u64,
+    /// Share of images in the held-out test groups.
+    #[arg(long, default_value_t = 0.3)]
+    pub test_fraction: f64,
+    /// Share of images in the validation groups.
+    #[arg(long, default_value_t = 0.2)]
+    pub val_fraction: f64,
+}
+
+impl DatasetArgs {
+    /// Opens the dataset.
+    pub fn open(&self) -> anyhow::Result<Dataset> {
+        let classes = ClassMap { fall_classes: self.fall_classes.clone(), ..ClassMap::default() };
+        Dataset::open(&self.dataset, self.format, classes).with_context(|| format!("opening {}", self.dataset.display()))
+    }
+
+    /// The group split.
+    pub fn split(&self) -> anyhow::Result<GroupSplit> {
+        let ok = |f: f64| (0.0..=1.0).contains(&f);
+        if !ok(self.test_fraction) || !ok(self.val_fraction) || self.test_fraction + self.val_fraction >= 1.0 {
+            bail!("--test-fraction and --val-fraction must be in [0, 1] with a sum below 1");
+        }
+        Ok(GroupSplit { seed: self.split_seed, test_fraction: self.test_fraction, val_fraction: self.val_fraction })
+    }
+}
+
+/// Pose options (`eval-falls`, `train-mlp`).
+#[derive(Args, Clone)]
+pub struct PoseArgs {
+    /// Inference backend.
+    #[arg(long, default_value = "auto")]
+    pub backend: BackendChoice,
+    /// Worker threads (0 = every core, at most 256); each runs its own single-threaded model.
+    #[arg(long, default_value_t = 0)]
+    pub jobs: usize,
+    /// Person-plane distance range for the human viewpoint, metres (the photos have no LiDAR scan).
+    #[arg(long, num_args = 2, value_names = ["MIN", "MAX"], default_values_t = [1.0, 4.0])]
+    pub range_m: Vec<f64>,
+    /// Number of plane distances tried for the human viewpoint.
+    #[arg(long, default_value_t = 5)]
+    pub samples: usize,
+    /// View search for the human viewpoint (comma-separated to evaluate several).
+    #[arg(long, value_enum, value_delimiter = ',', default_value = "ranked")]
+    pub search: Vec<SearchKind>,
+    /// Ranking input size for --search ranked.
+    #[arg(long, default_value_t = 320)]
+    pub rank_size: u32,
+    /// Minimum person score to keep a detection.
+    #[arg(long, default_value_t = 0.25)]
+    pub score: f32,
+}
+
+impl PoseArgs {
+    /// The human view of one search, checked.
+    pub fn human_view(&self, search: SearchKind) -> anyhow::Result<HumanView> {
+        let view = HumanView {
+            samples: self.samples,
+            range_m: (self.range_m[0], self.range_m[1]),
+            search: ViewSearch::new(search, self.rank_size),
+            ..HumanView::default()
+        };
+        view.validate().context("--range-m / --samples")?;
+        Ok(view)
+    }
+
+    /// The view policies of a viewpoint: the robot's own, or one human view per `--search`.
+    pub fn policies(&self, pov: Pov) -> anyhow::Result<Vec<ViewPolicy>> {
+        match pov {
+            Pov::Robot => Ok(vec![ViewPolicy::Robot]),
+            Pov::Human => dedup(&self.search).into_iter().map(|s| self.human_view(s).map(ViewPolicy::Human)).collect(),
+        }
+    }
+
+    /// Decoder thresholds.
+    pub fn detect_config(&self) -> anyhow::Result<DetectConfig> {
+        if !(0.0..=1.0).contains(&self.score) {
+            bail!("--score must be in [0, 1]");
+        }
+        Ok(DetectConfig { decode: DecodeParams { score_threshold: self.score, ..Default::default() }, ..Default::default() })
+    }
+
+    /// A pose run of `model` with `policy`.
+    pub fn spec(&self, model: &Path, policy: ViewPolicy) -> anyhow::Result<PoseRunSpec> {
+        Ok(PoseRunSpec { model: model.to_path_buf(), backend: self.backend, detect: self.detect_config()?, policy })
+    }
+
+    /// The settings in words, for reports.
+    pub fn describe(&self) -> BTreeMap<String, String> {
+        let searches: Vec<String> = dedup(&self.search).iter().map(|s| format!("{s:?}").to_lowercase()).collect();
+        BTreeMap::from([
+            ("human-view range".into(), format!("{}–{} m", self.range_m[0], self.range_m[1])),
+            ("views".into(), format!("{} (at most {MAX_VIEWS})", self.samples)),
+            ("search".into(), format!("{} (rank size {})", searches.join(", "), self.rank_size)),
+            ("person score".into(), self.score.to_string()),
+        ])
+    }
+}
+
+/// The items in first-seen order, without repeats.
+pub fn dedup<T: PartialEq + Copy>(items: &[T]) -> Vec<T> {
+    let mut out: Vec<T> = Vec::new();
+    for &i in items {
+        if !out.contains(&i) {
+            out.push(i);
+        }
+    }
+    out
+}
+
+/// The most values a `START:STOP:STEP` range may expand to.
+pub const MAX_RANGE_VALUES: usize = 10_000;
+
+/// Parses `START:STOP:STEP` (inclusive, within a small tolerance) or `a,b,c`.
+pub fn parse_range(text: &str) -> anyhow::Result<Vec<f64>> {
+    let parts: Vec<&str> = text.split(':').collect();
+    let num = |s: &str| s.trim().parse::<f64>().ok().filter(|v| v.is_finite()).with_context(|| format!("`{s}` is not a number"));
+    if parts.len() == 3 {
+        let (a, b, s) = (num(parts[0])?, num(parts[1])?, num(parts[2])?);
+        if s <= 0.0 || b < a {
+            bail!("range `{text}` needs START <= STOP and STEP > 0");
+        }
+        let n = ((b - a) / s + 1e-9).floor();
+        if n >= MAX_RANGE_VALUES as f64 {
+            bail!("range `{text}` has more than {MAX_RANGE_VALUES} values");
+        }
+        // Rounded to 1e-9 so that 0.05·3 prints as 0.15.
+        return Ok((0..=n as usize).map(|i| ((a + s * i as f64) * 1e9).round() / 1e9).collect());
+    }
+    let values: Vec<f64> = text.split(',').map(num).collect::<anyhow::Result<_>>()?;
+    if values.len() > MAX_RANGE_VALUES {
+        bail!("list `{text}` has more than {MAX_RANGE_VALUES} values");
+    }
+    Ok(values)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::parse_range;
+
+    #[test]
+    fn ranges_parse_inclusively() {
+        assert_eq!(parse_range("0:55:5").unwrap().len(), 12);
+        assert_eq!(parse_range("0.05:0.95:0.05").unwrap().len(), 19);
+        assert_eq!(parse_range("10,20").unwrap(), vec![10.0, 20.0]);
+        assert!(parse_range("5:0:1").is_err());
+        assert!(parse_range("0:1:0").is_err());
+        assert!(parse_range("a").is_err());
+        assert!(parse_range("0:1e12:1").unwrap_err().to_string().contains("10000"));
+    }
+}

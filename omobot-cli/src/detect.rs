@@ -1,0 +1,272 @@
+//! `omobot detect`: persons, keypoints and fall verdicts for a list of images, through
+//! `omobot_vision::FallDetector`.
+
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+use anyhow::{Context, bail};
+use clap::Args;
+use indicatif::ProgressBar;
+use omobot_core::{LaserScan, PinholeCamera, ViewpointConfig, VirtualPitch, range_bounds_in_fov};
+use omobot_vision::{
+    BackendChoice, ClassifierKind, DecodeParams, DetectConfig, FallClassifier, FallDetector, FallMlp, FallRules, FrameDetection, HumanView,
+    Pov, SearchKind, Verdict, ViewPolicy, ViewSearch, annotate, load_rgb, locate_mlp, save_png,
+};
+use serde::Serialize;
+
+use crate::progress::progress_bar;
+
+#[derive(Args)]
+pub struct DetectArgs {
+    /// Images to process (JPEG or PNG).
+    #[arg(required = true)]
+    images: Vec<PathBuf>,
+    /// Pose model (.onnx); default: models/yolo11n-pose-dynamic.onnx of this checkout.
+    #[arg(long)]
+    model: Option<PathBuf>,
+    /// Inference backend.
+    #[arg(long, default_value = "auto")]
+    backend: BackendChoice,
+    /// Viewpoint: the robot's own, or the paper's human-height search.
+    #[arg(long, value_enum, default_value = "robot")]
+    pov: Pov,
+    /// Person-plane distance range for --pov human, metres.
+    #[arg(long, num_args = 2, value_names = ["MIN", "MAX"])]
+    range_m: Option<Vec<f64>>,
+    /// LiDAR scan (JSON LaserScan: angle_min_rad, angle_increment_rad, ranges_m, range_min_m, range_max_m)
+    /// giving the range for --pov human.
+    #[arg(long, conflicts_with = "range_m")]
+    scan: Option<PathBuf>,
+    /// Camera yaw in the LiDAR frame, degrees (with --scan).
+    #[arg(long, default_value_t = 0.0)]
+    camera_yaw_deg: f64,
+    /// Number of plane distances tried (at most 64).
+    #[arg(long, default_value_t = 5)]
+    samples: usize,
+    /// Robot camera calibration (ROS camera_info YAML); rescaled to each image's size.
+    #[arg(long)]
+    camera: Option<PathBuf>,
+    /// Height of the robot's camera, metres.
+    #[arg(long, default_value_t = 0.15)]
+    robot_height_m: f64,
+    /// Height of the virtual human-eye camera, metres.
+    #[arg(long, default_value_t = 1.5)]
+    human_height_m: f64,
+    /// Fixed downward pitch of the virtual camera, degrees (default: aim at the person plane's centre).
+    #[arg(long)]
+    pitch_deg: Option<f64>,
+    /// View search for --pov human.
+    #[arg(long, value_enum, default_value = "ranked")]
+    search: SearchKind,
+    /// Ranking input size for --search ranked.
+    #[arg(long, default_value_t = 320)]
+    rank_size: u32,
+    /// Minimum person score to report.
+    #[arg(long, default_value_t = 0.25)]
+    score: f32,
+    /// NMS IoU threshold.
+    #[arg(long, default_value_t = 0.7)]
+    iou: f32,
+    /// Minimum person score for a fall verdict.
+    #[arg(long, default_value_t = 0.5)]
+    verdict_score: f32,
+    /// Minimum keypoint score for the fall rules.
+    #[arg(long, default_value_t = 0.5)]
+    keypoint_score: f32,
+    /// Fall classifier: the paper's rules, or the MLP (--mlp, default models/fall-mlp.json).
+    #[arg(long, value_enum, default_value = "rules")]
+    classifier: ClassifierKind,
+    /// MLP weights for --classifier mlp.
+    #[arg(long)]
+    mlp: Option<PathBuf>,
+    /// Print one JSON object per image.
+    #[arg(long)]
+    json: bool,
+    /// Write annotated PNGs into this folder.
+    #[arg(long)]
+    annotate: Option<PathBuf>,
+}
+
+#[derive(Serialize)]
+struct JsonPerson {
+    box_xyxy: [f32; 4],
+    score: f32,
+    keypoints: Vec<[f32; 3]>,
+    fallen: Option<bool>,
+    verdict: Verdict,
+}
+
+#[derive(Serialize)]
+struct JsonView {
+    distance_m: f64,
+    pitch_rad: f64,
+    homography: [[f64; 3]; 3],
+    best_score: f32,
+    view_scores: Vec<f32>,
+}
+
+#[derive(Serialize)]
+struct JsonImage<'a> {
+    image: &'a str,
+    width: u32,
+    height: u32,
+    persons: Vec<JsonPerson>,
+    view: Option<JsonView>,
+}
+
+/// The most bytes a scan or camera file may have.
+const MAX_SIDE_FILE_BYTES: u64 = 4 << 20;
+
+fn read_small(path: &Path, what: &str) -> anyhow::Result<String> {
+    let meta = std::fs::metadata(path).with_context(|| format!("reading {what} {}", path.display()))?;
+    if !meta.is_file() || meta.len() > MAX_SIDE_FILE_BYTES {
+        bail!("{what} {} is not a regular file of at most {} MiB", path.display(), MAX_SIDE_FILE_BYTES >> 20);
+    }
+    std::fs::read_to_string(path).with_context(|| format!("reading {what} {}", path.display()))
+}
+
+fn load_scan(path: &Path) -> anyhow::Result<LaserScan> {
+    serde_json::from_str(&read_small(path, "scan")?).with_context(|| format!("parsing scan {}", path.display()))
+}
+
+fn load_camera(path: &Path) -> anyhow::Result<PinholeCamera> {
+    PinholeCamera::from_ros_yaml(&read_small(path, "camera")?).with_context(|| format!("camera {}", path.display()))
+}
+
+/// The view policy the arguments ask for.
+fn policy(args: &DetectArgs) -> anyhow::Result<ViewPolicy> {
+    if args.pov == Pov::Robot {
+        return Ok(ViewPolicy::Robot);
+    }
+    let range_m = match &args.range_m {
+        Some(r) => (r[0], r[1]),
+        None => HumanView::default().range_m,
+    };
+    let view = HumanView {
+        samples: args.samples,
+        range_m,
+        camera_yaw_rad: args.camera_yaw_deg.to_radians(),
+        search: ViewSearch::new(args.search, args.rank_size),
+        viewpoint: ViewpointConfig {
+            robot_camera_height_m: args.robot_height_m,
+            virtual_camera_height_m: args.human_height_m,
+            virtual_pitch: match args.pitch_deg {
+                Some(d) => VirtualPitch::Fixed { pitch_rad: d.to_radians() },
+                None => VirtualPitch::LookAtPlaneCentre,
+            },
+        },
+        ..HumanView::default()
+    };
+    view.validate()?;
+    Ok(ViewPolicy::Human(view))
+}
+
+pub fn run(args: DetectArgs) -> anyhow::Result<ExitCode> {
+    if !(0.0..=1.0).contains(&args.score) || !(0.0..=1.0).contains(&args.iou) {
+        bail!("--score and --iou must be in [0, 1]");
+    }
+    let config = DetectConfig {
+        decode: DecodeParams { score_threshold: args.score, iou_threshold: args.iou, ..Default::default() },
+        ..Default::default()
+    };
+    let classifier: Box<dyn FallClassifier + Send + Sync> = match args.classifier {
+        ClassifierKind::Rules => {
+            Box::new(FallRules { keypoint_score_threshold: args.keypoint_score, verdict_score_threshold: args.verdict_score })
+        }
+        ClassifierKind::Mlp => {
+            let mut mlp = FallMlp::load(&locate_mlp(args.mlp.as_deref())?)?;
+            mlp.keypoint_score_threshold = args.keypoint_score;
+            mlp.verdict_score_threshold = args.verdict_score;
+            Box::new(mlp)
+        }
+    };
+    let camera = args.camera.as_deref().map(load_camera).transpose()?;
+    let scan = args.scan.as_deref().map(load_scan).transpose()?;
+    let policy = policy(&args)?;
+    if let (Some(s), Some(path), ViewPolicy::Human(h)) = (&scan, &args.scan, &policy) {
+        let hfov = camera.as_ref().map_or(omobot_core::OMOBOT_CAMERA_HFOV_RAD, PinholeCamera::hfov_rad);
+        if range_bounds_in_fov(s, h.camera_yaw_rad, hfov).is_none() {
+            bail!("scan {} has no valid return inside the camera's field of view", path.display());
+        }
+    }
+    let mut builder =
+        FallDetector::builder().backend(args.backend).detect_config(config).custom_classifier(classifier).view(policy).camera(camera);
+    if let Some(m) = &args.model {
+        builder = builder.model(m);
+    }
+    let mut detector = builder.build().context("loading the fall detector")?;
+    let bar = progress_bar(args.images.len(), "detect");
+    let mut failures = 0usize;
+    for path in &args.images {
+        bar.set_message(path.display().to_string());
+        if let Err(e) = process(&args, &mut detector, scan.as_ref(), path, &bar) {
+            failures += 1;
+            bar.suspend(|| eprintln!("error: {}: {e:#}", path.display()));
+        }
+        bar.inc(1);
+    }
+    bar.finish_and_clear();
+    if failures > 0 {
+        eprintln!("{failures} of {} images failed", args.images.len());
+        return Ok(ExitCode::FAILURE);
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+fn process(args: &DetectArgs, detector: &mut FallDetector, scan: Option<&LaserScan>, path: &Path, bar: &ProgressBar) -> anyhow::Result<()> {
+    let image = load_rgb(path)?;
+    let found = detector.detect(&image, scan)?;
+    if let Some(dir) = &args.annotate {
+        let stem = path.file_stem().and_then(|s| s.to_str()).unwrap_or("image");
+        save_png(&annotate(&image, &found.persons, &found.verdicts), &dir.join(format!("{stem}.png")))?;
+    }
+    let name = path.display().to_string();
+    let line = if args.json { serde_json::to_string(&json_record(&name, &image, &found))? } else { text_line(&name, &found) };
+    bar.suspend(|| println!("{line}"));
+    Ok(())
+}
+
+fn json_record<'a>(name: &'a str, image: &image::RgbImage, found: &FrameDetection) -> JsonImage<'a> {
+    JsonImage {
+        image: name,
+        width: image.width(),
+        height: image.height(),
+        persons: found
+            .persons
+            .iter()
+            .zip(&found.verdicts)
+            .map(|(p, v)| JsonPerson {
+                box_xyxy: p.bbox.to_array(),
+                score: p.score,
+                keypoints: p.keypoints.iter().map(|k| [k.x, k.y, k.score]).collect(),
+                fallen: v.fallen(),
+                verdict: *v,
+            })
+            .collect(),
+        view: found.view.map(|c| JsonView {
+            distance_m: c.distance_m,
+            pitch_rad: c.pitch_rad,
+            homography: c.homography.to_row_major(),
+            best_score: c.best_score,
+            view_scores: found.view_scores.clone(),
+        }),
+    }
+}
+
+fn text_line(name: &str, found: &FrameDetection) -> String {
+    let items: Vec<String> = found
+        .persons
+        .iter()
+        .zip(&found.verdicts)
+        .map(|(p, v)| {
+            let tag = match v {
+                Verdict::Fallen => "FALL",
+                Verdict::NotFallen => "ok",
+                Verdict::NotJudged => "?",
+            };
+            format!("{tag} {:.3}", p.score)
+        })
+        .collect();
+    let view_note = found.view.map(|v| format!(" [view d={:.2} m]", v.distance_m)).unwrap_or_default();
+    format!("{name}: {} person(s), {} fallen{view_note}: {}", found.persons.len(), found.fallen_count(), items.join(", "))
+}

@@ -1,0 +1,126 @@
+//! `omobot fit-motors`: per-wheel motor models from a PWM/speed log, laid out like the paper's Table II.
+
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+use anyhow::Context;
+use clap::Args;
+use omobot_drive::{HyperbolaFit, ModelForm, MotorLog, WHEEL_NAMES, WheelMotorModels};
+use plotters::prelude::*;
+
+use crate::plot::{init_fonts, plot_err};
+
+#[derive(Args)]
+pub struct FitMotorsArgs {
+    /// Log file(s): CSV, no header, PWM then wheel speeds 1–4 (or speed,PWM pairs per wheel).
+    #[arg(required = true)]
+    logs: Vec<PathBuf>,
+    /// Model form.
+    #[arg(long, value_enum, default_value = "paper")]
+    model: ModelForm,
+    /// Print the fit as JSON instead of the table.
+    #[arg(long)]
+    json: bool,
+    /// Write a PNG of data and fit (one log only).
+    #[arg(long)]
+    plot: Option<PathBuf>,
+}
+
+fn table(log: &MotorLog, m: &WheelMotorModels) -> String {
+    let form = match m.form {
+        ModelForm::Paper => "u = b/ω + c (u: PWM, ω: rad/s; residuals in PWM)",
+        ModelForm::Speed => "ω = b + c/u (u: PWM, ω: rad/s; residuals in rad/s)",
+    };
+    let mut s = format!("{}: {} samples, model {form}\n", log.source.display(), log.samples.len());
+    s += &format!("{:<22}{:>18}{:>18}{:>18}{:>18}\n", "", WHEEL_NAMES[0], WHEEL_NAMES[1], WHEEL_NAMES[2], WHEEL_NAMES[3]);
+    type Getter = fn(&HyperbolaFit) -> f64;
+    let rows: [(&str, bool, Getter); 10] = [
+        ("positive  b", true, |f| f.b),
+        ("          c", true, |f| f.c),
+        ("negative  b", false, |f| f.b),
+        ("          c", false, |f| f.c),
+        ("positive  se(b)", true, |f| f.b_std_err),
+        ("          se(c)", true, |f| f.c_std_err),
+        ("negative  se(b)", false, |f| f.b_std_err),
+        ("          se(c)", false, |f| f.c_std_err),
+        ("R² +/−", true, |f| f.r_squared),
+        ("RMS residual +/−", true, |f| f.rms_residual),
+    ];
+    for (i, (name, pos, get)) in rows.iter().enumerate() {
+        if i == 4 || i == 8 {
+            s.push('\n');
+        }
+        s += &format!("{name:<22}");
+        for w in &m.wheels {
+            if i >= 8 {
+                s += &format!("{:>18}", format!("{:.4}/{:.4}", get(&w.positive), get(&w.negative)));
+            } else {
+                s += &format!("{:>18.5}", get(if *pos { &w.positive } else { &w.negative }));
+            }
+        }
+        s.push('\n');
+    }
+    let n: Vec<String> = m.wheels.iter().map(|w| format!("{}/{}", w.positive.n, w.negative.n)).collect();
+    s += &format!("{:<22}{:>18}{:>18}{:>18}{:>18}\n", "samples used +/−", n[0], n[1], n[2], n[3]);
+    s
+}
+
+fn plot(log: &MotorLog, m: &WheelMotorModels, path: &Path) -> anyhow::Result<()> {
+    init_fonts();
+    let root = BitMapBackend::new(path, (1200, 900)).into_drawing_area();
+    root.fill(&WHITE).map_err(plot_err(path))?;
+    let areas = root.split_evenly((2, 2));
+    for (w, area) in areas.iter().enumerate() {
+        let mut chart = ChartBuilder::on(area)
+            .caption(format!("wheel {} ({})", w + 1, WHEEL_NAMES[w]), ("sans-serif", 22))
+            .margin(10)
+            .x_label_area_size(35)
+            .y_label_area_size(45)
+            .build_cartesian_2d(-260f64..260f64, -4.5f64..4.5f64)
+            .map_err(plot_err(path))?;
+        chart.configure_mesh().x_desc("PWM").y_desc("speed (rad/s)").draw().map_err(plot_err(path))?;
+        chart
+            .draw_series(log.samples.iter().map(|s| Circle::new((s.pwm[w], s.speed_rad_s[w]), 3, BLUE.filled())))
+            .map_err(plot_err(path))?
+            .label("logged")
+            .legend(|(x, y)| Circle::new((x, y), 3, BLUE.filled()));
+        let model = m.wheels[w];
+        for sign in [1.0, -1.0] {
+            let curve = (0..=205).map(|k| sign * (50.0 + f64::from(k))).map(|u| (u, model.speed_for_pwm(u)));
+            let series = chart.draw_series(LineSeries::new(curve, RED.stroke_width(2))).map_err(plot_err(path))?;
+            if sign > 0.0 {
+                series.label("fit").legend(|(x, y)| PathElement::new([(x, y), (x + 20, y)], RED.stroke_width(2)));
+            }
+        }
+        chart.configure_series_labels().border_style(BLACK).draw().map_err(plot_err(path))?;
+    }
+    root.present().map_err(plot_err(path))?;
+    Ok(())
+}
+
+pub fn run(args: FitMotorsArgs) -> anyhow::Result<ExitCode> {
+    let mut failed = 0;
+    for path in &args.logs {
+        let result = MotorLog::read(path).map_err(anyhow::Error::from).and_then(|log| {
+            let m = WheelMotorModels::fit(&log, args.model)?;
+            Ok((log, m))
+        });
+        match result {
+            Ok((log, m)) => {
+                if args.json {
+                    println!("{}", serde_json::to_string(&serde_json::json!({"log": path.display().to_string(), "models": m}))?);
+                } else {
+                    println!("{}", table(&log, &m));
+                }
+                if let Some(p) = &args.plot {
+                    plot(&log, &m, p).with_context(|| format!("plot for {}", path.display()))?;
+                }
+            }
+            Err(e) => {
+                failed += 1;
+                eprintln!("error: {e:#}");
+            }
+        }
+    }
+    Ok(if failed > 0 { ExitCode::FAILURE } else { ExitCode::SUCCESS })
+}

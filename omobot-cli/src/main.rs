@@ -1,0 +1,75 @@
+//! `omobot`: the command line of the omobot workspace.
+#![allow(clippy::print_stdout, clippy::print_stderr)]
+
+mod alert_cmd;
+mod bench;
+mod cli_args;
+mod data_path;
+mod detect;
+mod eval_falls;
+mod fit_motors;
+mod low_view;
+mod patrol;
+mod plot;
+mod progress;
+mod robustness;
+mod train_mlp;
+mod trajectory;
+
+use clap::{Parser, Subcommand};
+
+/// Fall detection and drive tools for the Omobot low-cost home robot.
+#[derive(Parser)]
+#[command(name = "omobot", version, about)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Detect persons and judge falls in images.
+    Detect(detect::DetectArgs),
+    /// Measure the pipeline's stages against bare model inference.
+    Bench(bench::BenchArgs),
+    /// Fit per-wheel motor models to PWM/speed logs (the paper's Table II).
+    FitMotors(fit_motors::FitMotorsArgs),
+    /// The circle experiment: open-loop control with and without system identification.
+    Trajectory(trajectory::TrajectoryArgs),
+    /// Evaluate fall detection on a labelled dataset: every model × viewpoint × classifier.
+    EvalFalls(eval_falls::EvalFallsArgs),
+    /// Train the 34-20-20-2 fall MLP on a dataset's labelled boxes.
+    TrainMlp(train_mlp::TrainMlpArgs),
+    /// Pose accuracy under a camera pitched down by θ (COCO keypoints).
+    Robustness(robustness::RobustnessArgs),
+    /// Patrol rounds on the built-in simulator (default world: the built-in home) or the robot.
+    Patrol(patrol::PatrolArgs),
+    /// Synthetic copies of a labelled dataset as seen from the robot's 0.15 m camera.
+    LowView(low_view::LowViewArgs),
+    /// Send a test alert or retry the outbox.
+    #[command(subcommand)]
+    Alert(alert_cmd::AlertCommand),
+}
+
+fn main() -> std::process::ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Detect(args) => detect::run(args),
+        Command::Bench(args) => bench::run(args),
+        Command::FitMotors(args) => fit_motors::run(args),
+        Command::Trajectory(args) => trajectory::run(args),
+        Command::EvalFalls(args) => eval_falls::run(args),
+        Command::TrainMlp(args) => train_mlp::run(args),
+        Command::Robustness(args) => robustness::run(args),
+        Command::Patrol(args) => patrol::run(args),
+        Command::LowView(args) => low_view::run(args),
+        Command::Alert(cmd) => alert_cmd::run(cmd),
+    };
+    match result {
+        Ok(code) => code,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            std::process::ExitCode::FAILURE
+        }
+    }
+}

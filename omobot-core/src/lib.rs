@@ -1,0 +1,28 @@
+//! Pure geometry and shared types for omobot: pinhole cameras, the plane-induced homography of the
+//! Omobot paper, the robot→human viewpoint sampler, LiDAR range bounds and the person/keypoint types
+//! that the vision, mission and alert crates exchange. No I/O happens here: parsers take text.
+//!
+//! # Frames and conventions
+//! - Camera (optical) frame: x right, y down, z forward, metres. Pixel coordinates have their origin
+//!   at the centre of the top-left pixel (OpenCV/ROS convention), u right, v down.
+//! - Robot frame (`base_link`): x forward, y left, z up; yaw is counter-clockwise about z.
+//! - Angles are radians, distances metres, unless a name says otherwise.
+
+mod angle;
+mod camera;
+mod homography;
+mod person;
+mod scan;
+mod stable_hash;
+mod viewpoint;
+
+pub use angle::wrap_to_pi;
+pub use camera::{CameraError, Distortion, OMOBOT_CAMERA_HFOV_RAD, PinholeCamera};
+pub use homography::{Homography, plane_induced_homography};
+pub use person::{BoxXyxy, COCO_KEYPOINT_NAMES, Keypoint, KeypointIndex, NUM_KEYPOINTS, Person, SKELETON};
+pub use scan::{LaserScan, RangeBounds, range_bounds_in_fov};
+pub use stable_hash::{Fnv1a, fnv1a_64};
+pub use viewpoint::{
+    ViewSample, ViewpointConfig, ViewpointError, VirtualPitch, camera_for_image, orbit_pitch_homography, sample_views,
+    sample_views_for_image, viewpoint_homography,
+};

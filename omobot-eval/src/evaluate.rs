@@ -1,0 +1,238 @@
+//! The paper's fall evaluation in one call: every pose model × view policy is run once over the
+//! selected images ([`run_poses`]), every classifier judges each run, and each variant is scored
+//! against the image labels with a per-group breakdown ([`evaluate`] → [`Evaluation`]).
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use omobot_vision::{FallClassifier, Verdict, VisionError};
+
+use crate::dataset::{Dataset, Sample};
+use crate::parallel::ParallelError;
+use crate::poses::{ImagePose, PoseRunSpec, run_poses};
+use crate::progress::Progress;
+use crate::report::{DatasetSummary, EvalReport, ImageError, ReportError, VariantResult, write_csv};
+use crate::split::Selection;
+
+/// Errors that stop an evaluation (a failing image is not one: it is reported and skipped).
+#[derive(Debug, thiserror::Error)]
+pub enum EvalError {
+    /// The selection has no images.
+    #[error("the split selects no images")]
+    EmptySelection,
+    /// Nothing to evaluate.
+    #[error("no {0} to evaluate")]
+    NothingToRun(&'static str),
+    /// A pose run could not start (the model did not load) or its workers failed.
+    #[error("pose run {model} / {pov}")]
+    PoseRun {
+        /// The model's name.
+        model: String,
+        /// The viewpoint's name.
+        pov: String,
+        /// What failed.
+        #[source]
+        source: Box<ParallelError<VisionError>>,
+    },
+}
+
+/// A classifier with its name in reports.
+pub struct NamedClassifier {
+    /// `rules`, `mlp`, … (unique within one evaluation).
+    pub name: String,
+    /// The classifier.
+    pub classifier: Box<dyn FallClassifier + Send + Sync>,
+}
+
+/// What to evaluate.
+pub struct EvalPlan {
+    /// One pose run per model × view policy.
+    pub runs: Vec<PoseRunSpec>,
+    /// Every classifier judges every run.
+    pub classifiers: Vec<NamedClassifier>,
+    /// Worker threads (each with its own single-threaded model).
+    pub workers: usize,
+    /// How the pose results were made, in words, for the report.
+    pub settings: BTreeMap<String, String>,
+}
+
+/// One pose run's results, image by image (in the selection's order).
+#[derive(Debug)]
+pub struct PoseRun {
+    /// The model's name.
+    pub model: String,
+    /// The viewpoint's name.
+    pub pov: String,
+    /// Per image: its persons, or why it failed.
+    pub results: Vec<Result<ImagePose, VisionError>>,
+    /// Wall time of the run, seconds.
+    pub elapsed_s: f64,
+}
+
+/// The predictions of one variant, image by image (`None`: the image failed).
+#[derive(Debug, Clone, PartialEq)]
+pub struct VerdictColumn {
+    /// `model/pov/classifier`.
+    pub name: String,
+    /// Per image: a fallen person was found.
+    pub predicted: Vec<Option<bool>>,
+}
+
+/// Everything an evaluation found.
+#[derive(Debug)]
+pub struct Evaluation {
+    /// Metrics per variant, errors and dataset problems.
+    pub report: EvalReport,
+    /// The selected samples, in order.
+    pub samples: Vec<Sample>,
+    /// The pose runs.
+    pub runs: Vec<PoseRun>,
+    /// One column per variant.
+    pub verdicts: Vec<VerdictColumn>,
+}
+
+/// Runs `plan` on the `selection` of `dataset`; `progress` sees one stage per pose run.
+pub fn evaluate(dataset: &Dataset, selection: &Selection, plan: &EvalPlan, progress: &dyn Progress) -> Result<Evaluation, EvalError> {
+    if plan.runs.is_empty() {
+        return Err(EvalError::NothingToRun("pose runs"));
+    }
+    if plan.classifiers.is_empty() {
+        return Err(EvalError::NothingToRun("classifiers"));
+    }
+    let samples: Vec<Sample> = selection.indices(&dataset.samples).into_iter().map(|i| dataset.samples[i].clone()).collect();
+    if samples.is_empty() {
+        return Err(EvalError::EmptySelection);
+    }
+    let paths: Vec<_> = samples.iter().map(|s| s.path.clone()).collect();
+    let mut runs = Vec::with_capacity(plan.runs.len());
+    for spec in &plan.runs {
+        let (model, pov) = (spec.model_name(), spec.pov_label());
+        progress.begin(&format!("{model} {pov}"), paths.len());
+        let started = std::time::Instant::now();
+        let results = run_poses(spec, &paths, plan.workers, progress).map_err(|e| EvalError::PoseRun {
+            model: model.clone(),
+            pov: pov.clone(),
+            source: Box::new(e),
+        })?;
+        progress.end();
+        runs.push(PoseRun { model, pov, results, elapsed_s: started.elapsed().as_secs_f64() });
+    }
+    let truth: Vec<bool> = samples.iter().map(|s| s.fallen).collect();
+    let groups: Vec<&str> = samples.iter().map(Sample::group_key).collect();
+    let group_arg = dataset.has_groups().then_some(groups.as_slice());
+    let mut variants = Vec::new();
+    let mut verdicts = Vec::new();
+    for run in &runs {
+        for c in &plan.classifiers {
+            let predicted: Vec<Option<bool>> = run
+                .results
+                .iter()
+                .map(|r| r.as_ref().ok().map(|pose| pose.poses.persons.iter().any(|p| c.classifier.classify(p) == Verdict::Fallen)))
+                .collect();
+            variants.push(VariantResult::score(&run.model, &run.pov, &c.name, &truth, group_arg, &predicted));
+            verdicts.push(VerdictColumn { name: format!("{}/{}/{}", run.model, run.pov, c.name), predicted });
+        }
+    }
+    let mut errors = Vec::new();
+    for run in &runs {
+        for (s, r) in samples.iter().zip(&run.results) {
+            if let Err(e) = r {
+                errors.push(ImageError { image: s.name.clone(), model: format!("{} / {}", run.model, run.pov), message: error_chain(e) });
+            }
+        }
+    }
+    let mut distinct_groups = groups.clone();
+    distinct_groups.sort_unstable();
+    distinct_groups.dedup();
+    let report = EvalReport {
+        dataset: DatasetSummary {
+            root: dataset.root.display().to_string(),
+            format: format!("{:?}", dataset.format).to_lowercase(),
+            images_total: dataset.samples.len(),
+            images_selected: samples.len(),
+            falls_selected: truth.iter().filter(|t| **t).count(),
+            groups_selected: distinct_groups.len(),
+            split: selection.describe(),
+        },
+        settings: plan.settings.clone(),
+        variants,
+        errors,
+        problems: dataset.problems.clone(),
+    };
+    Ok(Evaluation { report, samples, runs, verdicts })
+}
+
+/// An error and its causes, as one line (`outer: inner: …`).
+pub fn error_chain(e: &dyn std::error::Error) -> String {
+    let mut text = e.to_string();
+    let mut cause = e.source();
+    while let Some(c) = cause {
+        let next = c.to_string();
+        if !text.contains(&next) {
+            text.push_str(": ");
+            text.push_str(&next);
+        }
+        cause = c.source();
+    }
+    text
+}
+
+impl Evaluation {
+    /// The pose runs in which no image could be evaluated (a model that is not a pose model, a
+    /// dataset of unreadable files): a caller should treat these as a failure.
+    pub fn failed_runs(&self) -> Vec<&PoseRun> {
+        self.runs.iter().filter(|r| !r.results.is_empty() && r.results.iter().all(Result::is_err)).collect()
+    }
+
+    /// Writes `results.json`, `report.md` (naming `figure` if one was drawn) and `images.csv`
+    /// (per image: truth, every variant's verdict, persons and best score per run) into `dir`.
+    pub fn write(&self, dir: &Path, figure: Option<&str>) -> Result<(), ReportError> {
+        self.report.write(dir, figure)?;
+        let mut header: Vec<String> = vec!["image".into(), "group".into(), "truth".into()];
+        header.extend(self.verdicts.iter().map(|v| v.name.clone()));
+        for run in &self.runs {
+            header.push(format!("{}/{}/persons", run.model, run.pov));
+            header.push(format!("{}/{}/best_score", run.model, run.pov));
+        }
+        let word = |v: Option<bool>| match v {
+            Some(true) => "fall".to_string(),
+            Some(false) => "not_fall".to_string(),
+            None => "error".to_string(),
+        };
+        let rows: Vec<Vec<String>> = self
+            .samples
+            .iter()
+            .enumerate()
+            .map(|(i, s)| {
+                let mut row = vec![s.name.clone(), s.group.clone().unwrap_or_default(), word(Some(s.fallen))];
+                row.extend(self.verdicts.iter().map(|v| word(v.predicted[i])));
+                for run in &self.runs {
+                    match &run.results[i] {
+                        Ok(p) => {
+                            row.push(p.poses.persons.len().to_string());
+                            row.push(format!("{:.4}", p.best_score()));
+                        }
+                        Err(_) => row.extend([String::new(), String::new()]),
+                    }
+                }
+                row
+            })
+            .collect();
+        write_csv(&dir.join("images.csv"), &header, &rows)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[derive(Debug, thiserror::Error)]
+    #[error("outer")]
+    struct Outer(#[source] std::io::Error);
+
+    #[test]
+    fn error_chain_keeps_every_cause_once() {
+        let e = Outer(std::io::Error::other("disk on fire"));
+        assert_eq!(error_chain(&e), "outer: disk on fire");
+    }
+}

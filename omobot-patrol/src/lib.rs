@@ -1,0 +1,65 @@
+//! Navigation, simulation and the patrol mission of the Omobot robot.
+//!
+//! - Maps: [`OccupancyGrid`] (ROS `map_server` PGM + YAML), [`Costmap`] (distance field,
+//!   inflation by robot radius + clearance), [`Landmarks`] (the robot's `landmarks.json`).
+//! - Motion: [`plan`] (A* + line-of-sight smoothing), [`PathFollower`] (holonomic pursuit within
+//!   the speed limits), [`check_safety`] (LiDAR stop), [`ScanMatcher`] (odometry + scan matching).
+//! - Backends behind [`RobotBackend`]: [`SimBackend`] (default; seeded, faster than real time)
+//!   and [`HardwareBackend`] (the serial boards).
+//! - [`Patrol`]: rounds over the landmarks — a navigator (plan → follow → recovery ladder), the
+//!   search, confirmation and docking behaviours, a [`Perception`] that reads the frames — ending
+//!   in typed [`RoundOutcome`]s; [`alerts_for`] turns those that need a human into alerts.
+//!   Every tuning number is in [`MissionConfig`].
+//! - [`PatrolRunner`]: a whole run from a [`RunnerConfig`] (TOML) — world, detector, backend,
+//!   scheduled rounds, round logs and the alert outbox.
+
+mod alerts;
+mod backend;
+mod battery;
+mod config;
+mod confirm;
+mod costmap;
+mod dock;
+mod follower;
+mod hardware;
+mod images;
+mod landmarks;
+mod localize;
+mod map;
+mod mission;
+mod navigator;
+mod observe;
+mod perception;
+mod planner;
+mod recovery;
+mod report;
+mod robot;
+mod round_log;
+mod runner;
+mod safety;
+mod search;
+mod sim;
+mod world;
+
+pub use alerts::alerts_for;
+pub use backend::{BackendError, Frame, RobotBackend};
+pub use battery::{Battery, BatteryConfig};
+pub use config::{ConfirmConfig, ControlConfig, CostmapConfig, DockConfig, MissionConfig, MotionConfig, NavigatorConfig, SearchConfig};
+pub use costmap::{CLEARANCE_BAND_COST, Costmap};
+pub use follower::{FollowCommand, FollowerConfig, PathFollower, turn_toward};
+pub use hardware::{HardwareBackend, HardwareConfig, Port};
+pub use images::ImageBank;
+pub use landmarks::{BatteryThresholds, LandmarkError, Landmarks, PersonSpec, PersonState, QuatPose, people_from_json};
+pub use localize::{MatcherConfig, ScanMatcher};
+pub use map::{Cell, MapError, MapYaml, MapYamlError, OccupancyGrid, parse_map_yaml, parse_pgm};
+pub use mission::{MissionError, Patrol};
+pub use perception::{Perception, PerceptionError};
+pub use planner::{PlanError, PlannerConfig, path_length_m, plan, segment_clear};
+pub use report::{FrameRecord, RoundOutcome, RoundReport, Visit};
+pub use runner::{
+    AlertSection, BackendKind, DetectorOptions, HardwareSection, PatrolRunner, RoundSummary, RunSummary, RunnerBackend, RunnerConfig,
+    RunnerError, RunnerOptions, Schedule, WorldFiles,
+};
+pub use safety::{SafetyConfig, SafetyVerdict, check as check_safety};
+pub use sim::{SimBackend, SimConfig};
+pub use world::{FALLEN_RADIUS_M, UPRIGHT_RADIUS_M, World};

@@ -1,0 +1,305 @@
+//! The patrol mission: visit the landmarks in order ([`crate::navigator`]), look for the person at
+//! each ([`crate::search`]), confirm what is seen from more viewpoints ([`crate::confirm`]), and
+//! end the round with a typed [`RoundOutcome`]; dock when the battery is low and charge until it
+//! is high again ([`crate::dock`]). The mission only sequences these and writes the round log.
+
+use omobot_drive::Pose2;
+
+use crate::backend::{BackendError, RobotBackend};
+use crate::config::MissionConfig;
+use crate::confirm::confirm;
+use crate::costmap::Costmap;
+use crate::dock::{dock_and_charge, return_to_dock};
+use crate::landmarks::Landmarks;
+use crate::map::OccupancyGrid;
+use crate::navigator::{NavOutcome, Navigator};
+use crate::observe::{Observer, png_bytes};
+use crate::perception::{Perception, PerceptionError};
+use crate::report::{RoundOutcome, RoundReport};
+use crate::robot::Robot;
+use crate::round_log::RoundLog;
+use crate::search::search;
+
+/// Errors that end a mission (not outcomes: those are [`RoundOutcome`]).
+#[derive(Debug, thiserror::Error)]
+pub enum MissionError {
+    /// The backend failed.
+    #[error(transparent)]
+    Backend(#[from] BackendError),
+    /// The perception failed.
+    #[error(transparent)]
+    Perception(#[from] PerceptionError),
+    /// A landmark in the order is not in the landmarks.
+    #[error("unknown landmark `{0}`")]
+    UnknownLandmark(String),
+    /// The battery is low and there is nowhere to charge.
+    #[error("the battery is low and no dock or home is set")]
+    NoDock,
+    /// Writing an annotated frame failed.
+    #[error("cannot write frame {}", path.display())]
+    Frame {
+        /// The file.
+        path: std::path::PathBuf,
+        /// Why.
+        #[source]
+        source: omobot_vision::VisionError,
+    },
+    /// Encoding the decisive frame failed.
+    #[error("cannot encode the decisive frame as PNG")]
+    Encode(#[source] image::ImageError),
+}
+
+/// The patrol: a backend, the map, the landmarks and the perception.
+pub struct Patrol<B: RobotBackend> {
+    robot: Robot<B>,
+    navigator: Navigator,
+    observer: Observer,
+    landmarks: Landmarks,
+    config: MissionConfig,
+    rounds: usize,
+}
+
+impl<B: RobotBackend> Patrol<B> {
+    /// A patrol starting at `start` (`T_map_robot`, known: the robot starts on its dock or home),
+    /// without a perception (rounds then never see anyone; see [`Patrol::with_perception`]).
+    pub fn new(backend: B, map: OccupancyGrid, landmarks: Landmarks, config: MissionConfig, start: Pose2) -> Self {
+        let bands = config.costmap;
+        let costmap = Costmap::new(&map, bands.lethal_m, bands.inflation_m, bands.falloff_m);
+        let navigator = Navigator::new(map, costmap.clone(), &config);
+        let robot = Robot::new(backend, start, costmap, &config);
+        Self { robot, navigator, observer: Observer::new(None, config.frames_dir.clone()), landmarks, config, rounds: 0 }
+    }
+
+    /// Reads camera frames with `perception` (e.g. an [`omobot_vision::FallDetector`]).
+    pub fn with_perception(mut self, perception: impl Perception + Send + 'static) -> Self {
+        self.observer.set_perception(Box::new(perception));
+        self
+    }
+
+    /// Reads camera frames with a boxed `perception`.
+    pub fn with_boxed_perception(mut self, perception: Box<dyn Perception + Send>) -> Self {
+        self.observer.set_perception(perception);
+        self
+    }
+
+    /// The backend (for the simulator's ground truth).
+    pub fn backend(&self) -> &B {
+        self.robot.backend()
+    }
+
+    /// The robot's pose estimate `T_map_robot`.
+    pub fn pose(&self) -> Pose2 {
+        self.robot.pose()
+    }
+
+    /// The landmarks.
+    pub fn landmarks(&self) -> &Landmarks {
+        &self.landmarks
+    }
+
+    /// The robot's map.
+    pub fn map(&self) -> &OccupancyGrid {
+        self.navigator.map()
+    }
+
+    /// Runs one round over `order` (landmark names), ending at the dock (or home).
+    pub fn run_round(&mut self, order: &[String]) -> Result<RoundReport, MissionError> {
+        if let Some(bad) = order.iter().find(|n| !self.landmarks.landmarks.contains_key(*n)) {
+            return Err(MissionError::UnknownLandmark(bad.clone()));
+        }
+        self.rounds += 1;
+        self.navigator.reset(&self.robot);
+        self.wait(self.config.round_start_settle_s)?;
+        let (robot, navigator, observer) = (&mut self.robot, &mut self.navigator, &mut self.observer);
+        let mut log = RoundLog::new(self.rounds, robot.time_s(), robot.voltage_v(), self.config.control.trajectory_period_s);
+        let go_dock_below_v = self.config.dock.battery.go_dock_below;
+        let mut found = None;
+        let mut aborted = false;
+        for name in order {
+            if robot.battery_below(go_dock_below_v) {
+                aborted = true;
+                break;
+            }
+            let goal = self.landmarks.landmarks[name].pose();
+            let nav = navigator.go_to(robot, &mut log, goal, true, Some(go_dock_below_v))?;
+            let t = robot.time_s();
+            match nav {
+                NavOutcome::Arrived => {
+                    log.visit(name, true, None, t);
+                    if let Some(first) = search(robot, observer, &mut log, name, &self.config.search)? {
+                        found = Some((name.clone(), confirm(robot, observer, &mut log, name, first, &self.config.confirm)?));
+                        break;
+                    }
+                }
+                NavOutcome::Unreachable(why) => {
+                    log.event(t, format!("{name} unreachable: {why}"));
+                    log.visit(name, false, Some(why.to_string()), t);
+                    log.unreachable(name);
+                }
+                NavOutcome::BatteryLow => {
+                    aborted = true;
+                    break;
+                }
+            }
+        }
+        let dock = self.landmarks.dock.or(self.landmarks.home).map(|q| q.pose());
+        if aborted {
+            log.event(robot.time_s(), format!("battery {:.2} V below {go_dock_below_v:.2} V: going to the dock", robot.voltage_v()));
+            dock_and_charge(robot, navigator, &mut log, dock, &self.config.dock)?;
+        } else if let Some(home) = dock {
+            return_to_dock(robot, navigator, &mut log, home)?;
+        }
+        let mut decisive_png = None;
+        let outcome = match found {
+            _ if aborted => RoundOutcome::AbortedForBattery,
+            Some((landmark, c)) if c.fallen => {
+                let (frame, source, image) = c.decisive.unwrap_or((None, None, None));
+                decisive_png = image.as_ref().map(png_bytes).transpose().map_err(MissionError::Encode)?;
+                RoundOutcome::PersonFallen { landmark, frame, source }
+            }
+            Some((landmark, _)) => RoundOutcome::PersonOk { landmark },
+            None => match log.first_unreachable() {
+                Some(l) => RoundOutcome::LandmarkUnreachable { landmark: l.clone() },
+                None => RoundOutcome::PersonNotFound,
+            },
+        };
+        Ok(log.finish(outcome, robot.time_s(), robot.voltage_v(), decisive_png))
+    }
+
+    /// Waits (standing still; charging when docked) for `seconds`, e.g. between scheduled rounds.
+    pub fn wait(&mut self, seconds: f64) -> Result<(), MissionError> {
+        let mut idle = RoundLog::new(self.rounds, self.robot.time_s(), self.robot.voltage_v(), f64::INFINITY);
+        Ok(self.robot.settle(seconds, &mut idle)?)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use std::collections::VecDeque;
+    use std::path::Path;
+
+    use image::RgbImage;
+    use omobot_core::{BoxXyxy, Keypoint, LaserScan, NUM_KEYPOINTS, Person};
+    use omobot_vision::{FrameDetection, Verdict};
+
+    use super::*;
+    use crate::images::ImageBank;
+    use crate::sim::{SimBackend, SimConfig};
+    use crate::world::World;
+
+    /// A perception that answers each frame with the next scripted verdict (the last repeats).
+    struct Scripted {
+        verdicts: VecDeque<Verdict>,
+    }
+
+    impl Scripted {
+        fn new(verdicts: &[Verdict]) -> Self {
+            Self { verdicts: verdicts.iter().copied().collect() }
+        }
+    }
+
+    impl Perception for Scripted {
+        fn perceive(&mut self, image: &RgbImage, _scan: Option<&LaserScan>) -> Result<FrameDetection, PerceptionError> {
+            let verdict = if self.verdicts.len() > 1 { self.verdicts.pop_front() } else { self.verdicts.front().copied() };
+            let Some(verdict) = verdict else {
+                return Ok(FrameDetection { persons: vec![], verdicts: vec![], view: None, view_scores: vec![], range_m: None });
+            };
+            let (w, h) = (image.width() as f32, image.height() as f32);
+            let person = Person {
+                bbox: BoxXyxy { x1: 0.3 * w, y1: 0.2 * h, x2: 0.6 * w, y2: 0.9 * h },
+                score: 0.8,
+                keypoints: [Keypoint { x: 0.45 * w, y: 0.5 * h, score: 0.9 }; NUM_KEYPOINTS],
+            };
+            Ok(FrameDetection { persons: vec![person], verdicts: vec![verdict], view: None, view_scores: vec![], range_m: None })
+        }
+    }
+
+    fn images() -> ImageBank {
+        ImageBank { upright: vec![Path::new(env!("CARGO_MANIFEST_DIR")).join("../assets/images/bus.jpg")], fallen: Vec::new() }
+    }
+
+    fn patrol(world: World, seed: u64, soc: f64) -> Patrol<SimBackend> {
+        let start = world.landmarks.dock.unwrap().pose();
+        let (map, landmarks) = (world.map.clone(), world.landmarks.clone());
+        let sim = SimBackend::new(world, images(), SimConfig::omobot(seed, start, soc).unwrap()).unwrap();
+        Patrol::new(sim, map, landmarks, MissionConfig::default(), start)
+    }
+
+    fn kitchen() -> Vec<String> {
+        vec!["kitchen".to_string()]
+    }
+
+    #[test]
+    fn two_fallen_views_make_a_fall_with_the_decisive_frame_in_memory() {
+        let mut p = patrol(World::builtin_home(), 1, 0.9).with_perception(Scripted::new(&[Verdict::Fallen]));
+        let report = p.run_round(&kitchen()).unwrap();
+        assert_eq!(
+            report.outcome,
+            RoundOutcome::PersonFallen { landmark: "kitchen".into(), frame: None, source: report.frames[0].source.clone() }
+        );
+        assert!(report.frames.iter().filter(|f| f.fallen == Some(true)).count() >= 2);
+        assert!((report.frames[0].best_score - 0.8).abs() < 1e-6);
+        assert_eq!(&report.decisive_png.as_deref().unwrap()[..4], b"\x89PNG");
+        assert!(report.events.iter().any(|(_, e)| e.contains("2 fallen / 0 upright views → FALL")), "{:?}", report.events);
+        assert_eq!(p.backend().collisions, 0);
+        // The decisive frame is not written to the round log.
+        assert!(!serde_json::to_string(&report).unwrap().contains("decisive"));
+    }
+
+    #[test]
+    fn upright_views_outvote_a_first_fallen_view() {
+        let script = [Verdict::Fallen, Verdict::NotFallen, Verdict::NotFallen];
+        let mut p = patrol(World::builtin_home(), 2, 0.9).with_perception(Scripted::new(&script));
+        let report = p.run_round(&kitchen()).unwrap();
+        assert_eq!(report.outcome, RoundOutcome::PersonOk { landmark: "kitchen".into() }, "{:?}", report.events);
+        assert!(report.events.iter().any(|(_, e)| e.contains("1 fallen / 2 upright views → ok")), "{:?}", report.events);
+        assert!(report.decisive_png.is_none());
+        // Back at the dock.
+        let (end, dock) = (p.backend().true_pose(), p.landmarks().dock.unwrap());
+        assert!((end.x_m - dock.x).hypot(end.y_m - dock.y) < 0.3, "{end:?}");
+    }
+
+    #[test]
+    fn unjudged_persons_are_not_a_sighting() {
+        let mut p = patrol(World::builtin_home(), 3, 0.9).with_perception(Scripted::new(&[Verdict::NotJudged]));
+        let report = p.run_round(&kitchen()).unwrap();
+        assert_eq!(report.outcome, RoundOutcome::PersonNotFound);
+        assert!(!report.frames.is_empty() && report.frames.iter().all(|f| f.fallen.is_none() && f.persons == 1));
+        assert_eq!(report.visits.len(), 1);
+        assert!(report.visits[0].reached);
+    }
+
+    #[test]
+    fn a_blocked_door_makes_the_rooms_behind_it_unreachable() {
+        let mut world = World::builtin_home();
+        world.block(4.3, 2.0, 4.8, 3.0);
+        let order = world.landmarks.order();
+        let mut p = patrol(world, 2, 0.9).with_perception(Scripted::new(&[Verdict::NotFallen]));
+        let report = p.run_round(&order).unwrap();
+        assert_eq!(report.outcome, RoundOutcome::LandmarkUnreachable { landmark: "bedroom".into() }, "{:?}", report.events);
+        assert_eq!(report.unreachable, vec!["bedroom".to_string(), "kitchen".to_string()]);
+        let bedroom = report.visits.iter().find(|v| v.landmark == "bedroom").unwrap();
+        assert!(!bedroom.reached && bedroom.reason.is_some());
+        assert!(report.events.iter().any(|(_, e)| e.starts_with("recovery")), "{:?}", report.events);
+        assert_eq!(p.backend().collisions, 0);
+    }
+
+    #[test]
+    fn a_low_battery_aborts_the_round_docks_and_charges() {
+        let mut p = patrol(World::builtin_home(), 4, 0.303).with_perception(Scripted::new(&[Verdict::NotFallen]));
+        let report = p.run_round(&kitchen()).unwrap();
+        assert_eq!(report.outcome, RoundOutcome::AbortedForBattery, "{:?}", report.events);
+        assert!(report.charged_s > 60.0 && report.battery_v.1 > 11.4, "{report:?}");
+        assert!(p.backend().on_dock_now());
+    }
+
+    #[test]
+    fn an_unknown_landmark_is_an_error_and_no_perception_sees_no_one() {
+        let mut p = patrol(World::builtin_home(), 5, 0.9);
+        assert!(matches!(p.run_round(&["attic".to_string()]), Err(MissionError::UnknownLandmark(l)) if l == "attic"));
+        let report = p.run_round(&kitchen()).unwrap();
+        assert_eq!(report.round, 1);
+        assert_eq!(report.outcome, RoundOutcome::PersonNotFound);
+        assert!(report.frames.is_empty());
+    }
+}

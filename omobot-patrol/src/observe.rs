@@ -1,0 +1,82 @@
+//! Reading a camera frame during a round: the perception's detection becomes a [`FrameRecord`]
+//! in the round log, and a frame with persons is annotated (kept in memory, and written as PNG
+//! when a frames folder is set).
+
+use std::io::Cursor;
+use std::path::PathBuf;
+
+use image::RgbImage;
+
+use crate::backend::{Frame, RobotBackend};
+use crate::mission::MissionError;
+use crate::perception::Perception;
+use crate::report::FrameRecord;
+use crate::robot::Robot;
+use crate::round_log::RoundLog;
+
+/// One frame read.
+pub(crate) struct Observation {
+    /// What was logged.
+    pub(crate) record: FrameRecord,
+    /// The annotated frame, when it showed persons.
+    pub(crate) annotated: Option<RgbImage>,
+}
+
+/// The perception and where its frames go.
+pub(crate) struct Observer {
+    perception: Option<Box<dyn Perception + Send>>,
+    frames_dir: Option<PathBuf>,
+}
+
+impl Observer {
+    pub(crate) fn new(perception: Option<Box<dyn Perception + Send>>, frames_dir: Option<PathBuf>) -> Self {
+        Self { perception, frames_dir }
+    }
+
+    pub(crate) fn set_perception(&mut self, perception: Box<dyn Perception + Send>) {
+        self.perception = Some(perception);
+    }
+
+    /// Reads a frame taken at `landmark` (`None` without a perception).
+    pub(crate) fn read<B: RobotBackend>(
+        &mut self,
+        robot: &Robot<B>,
+        frame: &Frame,
+        landmark: &str,
+        log: &mut RoundLog,
+    ) -> Result<Option<Observation>, MissionError> {
+        let Some(perception) = self.perception.as_mut() else { return Ok(None) };
+        let detection = perception.perceive(&frame.image, robot.last_scan())?;
+        let t = robot.time_s();
+        let annotated =
+            (!detection.persons.is_empty()).then(|| omobot_vision::annotate(&frame.image, &detection.persons, &detection.verdicts));
+        let annotated_path = match (&self.frames_dir, &annotated) {
+            (Some(dir), Some(image)) => {
+                let path = dir.join(format!("r{}-{landmark}-{:07.1}s.png", log.round(), t));
+                omobot_vision::save_png(image, &path).map_err(|source| MissionError::Frame { path: path.clone(), source })?;
+                Some(path)
+            }
+            _ => None,
+        };
+        let pose = robot.pose();
+        let record = FrameRecord {
+            t_s: t,
+            landmark: landmark.to_string(),
+            pose: (pose.x_m, pose.y_m, pose.theta_rad),
+            source: frame.source.clone(),
+            persons: detection.persons.len(),
+            fallen: detection.verdict(),
+            best_score: detection.best_score(),
+            annotated: annotated_path,
+        };
+        log.frame(record.clone());
+        Ok(Some(Observation { record, annotated }))
+    }
+}
+
+/// PNG bytes of an image.
+pub(crate) fn png_bytes(image: &RgbImage) -> Result<Vec<u8>, image::ImageError> {
+    let mut out = Cursor::new(Vec::new());
+    image.write_to(&mut out, image::ImageFormat::Png)?;
+    Ok(out.into_inner())
+}

@@ -1,0 +1,631 @@
+//! Running patrols end to end: the TOML run configuration ([`RunnerConfig`]: backend, the robot's
+//! and camera's files, serial ports, alert recipients), the world files ([`WorldFiles`]), the fall
+//! detector, the simulator or hardware backend, and [`PatrolRunner`], which owns the patrol, the
+//! alert outbox and sink, and runs scheduled rounds: each round's JSON log, its alerts queued with
+//! the decisive frame (in memory) and flushed.
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use omobot_alert::{Alert, AlertKind, AlertSink, Enqueued, FlushReport, Outbox, OutboxError, RetryPolicy, SinkError, SinkSpec, sink_for};
+use omobot_core::{CameraError, LaserScan, PinholeCamera};
+use omobot_drive::{BodyTwist, ConfigError, Pose2, RobotConfig, WheelMotorModels};
+use omobot_vision::{BackendChoice, ClassifierKind, FallDetector, Pov, ViewPolicy, VisionError};
+use serde::Deserialize;
+
+use crate::alerts::alerts_for;
+use crate::backend::{BackendError, Frame, RobotBackend};
+use crate::config::MissionConfig;
+use crate::hardware::{HardwareBackend, HardwareConfig};
+use crate::images::ImageBank;
+use crate::landmarks::{LandmarkError, Landmarks, people_from_json};
+use crate::map::{MapError, OccupancyGrid};
+use crate::mission::{MissionError, Patrol};
+use crate::report::{RoundOutcome, RoundReport};
+use crate::sim::{SimBackend, SimConfig};
+use crate::world::World;
+
+/// Errors of a run (setup or a round).
+#[derive(Debug, thiserror::Error)]
+pub enum RunnerError {
+    /// A file could not be read.
+    #[error("reading {}", path.display())]
+    Read {
+        /// The file.
+        path: PathBuf,
+        /// Why.
+        #[source]
+        source: std::io::Error,
+    },
+    /// A file or folder could not be written.
+    #[error("writing {}", path.display())]
+    Write {
+        /// The file or folder.
+        path: PathBuf,
+        /// Why.
+        #[source]
+        source: std::io::Error,
+    },
+    /// The run configuration does not parse.
+    #[error("config {}", path.display())]
+    Config {
+        /// The file.
+        path: PathBuf,
+        /// Why.
+        #[source]
+        source: toml::de::Error,
+    },
+    /// The robot's `omobot.yaml` is invalid.
+    #[error("robot config {}", path.display())]
+    Robot {
+        /// The file.
+        path: PathBuf,
+        /// Why.
+        #[source]
+        source: ConfigError,
+    },
+    /// The camera's calibration is invalid.
+    #[error("camera {}", path.display())]
+    Camera {
+        /// The file.
+        path: PathBuf,
+        /// Why.
+        #[source]
+        source: CameraError,
+    },
+    /// The map is invalid.
+    #[error("map {}", path.display())]
+    Map {
+        /// The map YAML.
+        path: PathBuf,
+        /// Why.
+        #[source]
+        source: MapError,
+    },
+    /// The landmarks file is invalid.
+    #[error("landmarks {}", path.display())]
+    Landmarks {
+        /// The file.
+        path: PathBuf,
+        /// Why.
+        #[source]
+        source: LandmarkError,
+    },
+    /// The people file is invalid.
+    #[error("people {}", path.display())]
+    People {
+        /// The file.
+        path: PathBuf,
+        /// Why.
+        #[source]
+        source: LandmarkError,
+    },
+    /// A map was given without its landmarks.
+    #[error("a map needs a landmarks file")]
+    MapWithoutLandmarks,
+    /// The hardware backend needs the robot's `omobot.yaml`.
+    #[error("backend = \"hardware\" needs robot_yaml (ports, baud rates, geometry) in the config")]
+    HardwareWithoutRobot,
+    /// The hardware backend needs the encoder board's ADC scale.
+    #[error("[hardware] volts_per_count (the encoder board's ADC scale) is required")]
+    MissingVoltsPerCount,
+    /// A run option is out of range.
+    #[error("{0}")]
+    InvalidOption(&'static str),
+    /// The fall detector could not be built.
+    #[error("fall detector")]
+    Detector(#[source] VisionError),
+    /// The backend failed (setup).
+    #[error(transparent)]
+    Backend(#[from] BackendError),
+    /// A round failed.
+    #[error(transparent)]
+    Mission(#[from] MissionError),
+    /// The outbox failed.
+    #[error(transparent)]
+    Outbox(#[from] OutboxError),
+    /// The alert sink could not be set up.
+    #[error(transparent)]
+    Sink(#[from] SinkError),
+    /// A round log could not be serialised.
+    #[error("round log")]
+    Json(#[from] serde_json::Error),
+}
+
+/// Which robot the runner drives.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize)]
+#[serde(rename_all = "lowercase")]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
+pub enum BackendKind {
+    /// The built-in simulator.
+    #[default]
+    Sim,
+    /// The robot's boards on their serial ports.
+    Hardware,
+}
+
+/// `[hardware]`: ports and the encoder board's ADC scale (ports default to `robot_yaml`'s).
+#[derive(Debug, Clone, Default, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct HardwareSection {
+    /// Motor board port.
+    pub motor_port: Option<String>,
+    /// Motor board baud rate.
+    pub motor_baud: Option<u32>,
+    /// Encoder board port.
+    pub encoder_port: Option<String>,
+    /// Encoder board baud rate.
+    pub encoder_baud: Option<u32>,
+    /// LD19 port (default `/dev/ttyUSB0`).
+    pub lidar_port: Option<String>,
+    /// LD19 baud rate.
+    pub lidar_baud: Option<u32>,
+    /// Folder a capture process writes camera frames into.
+    pub camera_dir: Option<PathBuf>,
+    /// Volts per raw ADC count of the encoder board's voltage field (required on hardware).
+    pub volts_per_count: Option<f64>,
+}
+
+/// `[alerts]`: recipients and the SMTP server.
+#[derive(Debug, Clone, Default, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AlertSection {
+    /// Responder addresses.
+    #[serde(default)]
+    pub to: Vec<String>,
+    /// SMTP server URL (default: `.eml` files in `OUT/alerts`).
+    pub smtp_url: Option<String>,
+}
+
+/// The TOML run configuration (`config/omobot.example.toml`); every key is optional.
+#[derive(Debug, Clone, Default, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RunnerConfig {
+    /// `"sim"` (default) or `"hardware"`.
+    #[serde(default)]
+    pub backend: BackendKind,
+    /// The robot's `omobot.yaml` (geometry, speed limits, radius, ports, motor calibration).
+    pub robot_yaml: Option<PathBuf>,
+    /// The camera's ROS `camera_info` YAML.
+    pub camera_yaml: Option<PathBuf>,
+    /// Serial ports.
+    #[serde(default)]
+    pub hardware: HardwareSection,
+    /// Alert recipients.
+    #[serde(default)]
+    pub alerts: AlertSection,
+}
+
+fn read(path: &Path) -> Result<String, RunnerError> {
+    std::fs::read_to_string(path).map_err(|source| RunnerError::Read { path: path.to_path_buf(), source })
+}
+
+impl RunnerConfig {
+    /// Reads a run configuration file.
+    pub fn load(path: &Path) -> Result<Self, RunnerError> {
+        toml::from_str(&read(path)?).map_err(|source| RunnerError::Config { path: path.to_path_buf(), source })
+    }
+
+    /// The robot configuration of `robot_yaml`, if set.
+    pub fn robot(&self) -> Result<Option<RobotConfig>, RunnerError> {
+        let Some(p) = &self.robot_yaml else { return Ok(None) };
+        RobotConfig::from_omobot_yaml(&read(p)?).map(Some).map_err(|source| RunnerError::Robot { path: p.clone(), source })
+    }
+
+    /// The camera calibration of `camera_yaml`, if set.
+    pub fn camera(&self) -> Result<Option<PinholeCamera>, RunnerError> {
+        let Some(p) = &self.camera_yaml else { return Ok(None) };
+        PinholeCamera::from_ros_yaml(&read(p)?).map(Some).map_err(|source| RunnerError::Camera { path: p.clone(), source })
+    }
+}
+
+/// The files that make a world; with none, the built-in home.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct WorldFiles {
+    /// ROS `map_server` YAML (needs `landmarks`).
+    pub map: Option<PathBuf>,
+    /// Landmarks file (the robot's `landmarks.json` shape); replaces the built-in home's.
+    pub landmarks: Option<PathBuf>,
+    /// People file: `[{"name", "x", "y", "state": "upright" | "fallen"}]`.
+    pub people: Option<PathBuf>,
+}
+
+fn landmarks(path: &Path) -> Result<Landmarks, RunnerError> {
+    Landmarks::from_json(&read(path)?).map_err(|source| RunnerError::Landmarks { path: path.to_path_buf(), source })
+}
+
+impl WorldFiles {
+    /// Loads the world: the map with its landmarks, or the built-in home (with the landmarks
+    /// given, if any); then the people, if given.
+    pub fn load(&self) -> Result<World, RunnerError> {
+        let mut world = match &self.map {
+            Some(map_path) => {
+                let map = OccupancyGrid::load(map_path).map_err(|source| RunnerError::Map { path: map_path.clone(), source })?;
+                let Some(lpath) = &self.landmarks else { return Err(RunnerError::MapWithoutLandmarks) };
+                World::new(map, landmarks(lpath)?, Vec::new())
+            }
+            None => {
+                let mut w = World::builtin_home();
+                if let Some(lpath) = &self.landmarks {
+                    w.landmarks = landmarks(lpath)?;
+                }
+                w
+            }
+        };
+        if let Some(p) = &self.people {
+            world.people = people_from_json(&read(p)?).map_err(|source| RunnerError::People { path: p.clone(), source })?;
+        }
+        Ok(world)
+    }
+}
+
+/// The fall detector's settings.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DetectorOptions {
+    /// Pose model (default: [`omobot_vision::locate_model`]'s).
+    pub model: Option<PathBuf>,
+    /// Inference backend.
+    pub backend: BackendChoice,
+    /// Fall classifier.
+    pub classifier: ClassifierKind,
+    /// MLP weights for [`ClassifierKind::Mlp`].
+    pub mlp: Option<PathBuf>,
+    /// Viewpoint (human: the paper's defaults, [`omobot_vision::HumanView::default`]).
+    pub pov: Pov,
+}
+
+impl Default for DetectorOptions {
+    fn default() -> Self {
+        Self { model: None, backend: BackendChoice::Auto, classifier: ClassifierKind::Rules, mlp: None, pov: Pov::Human }
+    }
+}
+
+impl DetectorOptions {
+    /// Builds the detector for frames of `camera` (default: the Omobot camera's field of view).
+    pub fn build(&self, camera: Option<PinholeCamera>) -> Result<FallDetector, VisionError> {
+        let policy = match self.pov {
+            Pov::Robot => ViewPolicy::Robot,
+            Pov::Human => ViewPolicy::Human(omobot_vision::HumanView::default()),
+        };
+        let mut builder = FallDetector::builder().backend(self.backend).classifier(self.classifier).view(policy).camera(camera);
+        if let Some(m) = &self.model {
+            builder = builder.model(m.clone());
+        }
+        if let Some(m) = &self.mlp {
+            builder = builder.mlp_path(m.clone());
+        }
+        builder.build()
+    }
+}
+
+/// What a run does, besides its configuration file.
+#[derive(Debug, Clone)]
+pub struct RunnerOptions {
+    /// The world (the simulator's; on hardware, its map and landmarks).
+    pub world: World,
+    /// Landmarks to visit (empty: the landmarks' patrol order).
+    pub order: Vec<String>,
+    /// Photos the simulated camera returns.
+    pub images: ImageBank,
+    /// The fall detector (`None`: rounds never see anyone).
+    pub detector: Option<DetectorOptions>,
+    /// Seed of the simulator.
+    pub seed: u64,
+    /// Battery state of charge at the start (simulator), 0..1.
+    pub start_soc: f64,
+    /// Responders (empty: the configuration's, else `responder@localhost`).
+    pub alert_to: Vec<String>,
+    /// SMTP server (default: the configuration's, else `.eml` files in `OUT/alerts`).
+    pub smtp_url: Option<String>,
+    /// Output folder: `round-N.json`, `frames/`, `outbox/`, `alerts/`.
+    pub out_dir: PathBuf,
+}
+
+impl RunnerOptions {
+    /// A run of `world` with the simulator's defaults (seed 1, 90 % charge), no detector.
+    pub fn new(world: World, images: ImageBank, out_dir: &Path) -> Self {
+        Self {
+            world,
+            order: Vec::new(),
+            images,
+            detector: None,
+            seed: 1,
+            start_soc: 0.9,
+            alert_to: Vec::new(),
+            smtp_url: None,
+            out_dir: out_dir.to_path_buf(),
+        }
+    }
+}
+
+/// When rounds run.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Schedule {
+    rounds: usize,
+    every_s: Option<f64>,
+}
+
+impl Schedule {
+    /// `rounds` completed rounds (rounds aborted for the battery are resumed and do not count),
+    /// one starting every `every_s` (backend time), or back to back.
+    pub fn new(rounds: usize, every_s: Option<f64>) -> Result<Self, RunnerError> {
+        if rounds == 0 {
+            return Err(RunnerError::InvalidOption("at least one round is needed"));
+        }
+        if every_s.is_some_and(|s| !(s.is_finite() && s > 0.0)) {
+            return Err(RunnerError::InvalidOption("the round interval must be positive"));
+        }
+        Ok(Self { rounds, every_s })
+    }
+}
+
+/// The backend a runner drives.
+pub enum RunnerBackend {
+    /// The simulator.
+    Sim(Box<SimBackend>),
+    /// The robot's boards.
+    Hardware(Box<HardwareBackend>),
+}
+
+impl RunnerBackend {
+    fn inner(&mut self) -> &mut dyn RobotBackend {
+        match self {
+            Self::Sim(b) => b.as_mut(),
+            Self::Hardware(b) => b.as_mut(),
+        }
+    }
+
+    fn inner_ref(&self) -> &dyn RobotBackend {
+        match self {
+            Self::Sim(b) => b.as_ref(),
+            Self::Hardware(b) => b.as_ref(),
+        }
+    }
+}
+
+impl RobotBackend for RunnerBackend {
+    fn step(&mut self, twist: &BodyTwist, dt_s: f64) -> Result<BodyTwist, BackendError> {
+        self.inner().step(twist, dt_s)
+    }
+    fn scan(&mut self) -> Result<Option<LaserScan>, BackendError> {
+        self.inner().scan()
+    }
+    fn battery_voltage_v(&mut self) -> Result<f64, BackendError> {
+        self.inner().battery_voltage_v()
+    }
+    fn capture(&mut self) -> Result<Option<Frame>, BackendError> {
+        self.inner().capture()
+    }
+    fn on_dock(&self) -> bool {
+        self.inner_ref().on_dock()
+    }
+    fn time_s(&self) -> f64 {
+        self.inner_ref().time_s()
+    }
+}
+
+/// One round as the runner ran it.
+#[derive(Debug)]
+pub struct RoundSummary {
+    /// The round.
+    pub report: RoundReport,
+    /// Its JSON log.
+    pub log_path: PathBuf,
+    /// The alerts it raised and what the outbox did with each.
+    pub alerts: Vec<(Alert, Enqueued)>,
+    /// The outbox flush after the round.
+    pub flush: FlushReport,
+    /// Wall-clock time of the round, seconds.
+    pub wall_s: f64,
+}
+
+/// A finished run.
+#[derive(Debug)]
+pub struct RunSummary {
+    /// Rounds completed (not aborted for the battery).
+    pub completed: usize,
+    /// Every round's report, in order.
+    pub reports: Vec<RoundReport>,
+    /// Wall-clock time of the run, seconds.
+    pub wall_s: f64,
+}
+
+/// The patrol, its outbox and its alert sink.
+pub struct PatrolRunner {
+    patrol: Patrol<RunnerBackend>,
+    order: Vec<String>,
+    outbox: Outbox,
+    sink: Box<dyn AlertSink + Send>,
+    out_dir: PathBuf,
+}
+
+fn create_dir(path: &Path) -> Result<(), RunnerError> {
+    std::fs::create_dir_all(path).map_err(|source| RunnerError::Write { path: path.to_path_buf(), source })
+}
+
+impl PatrolRunner {
+    /// Sets up a run: the robot and camera files, the detector, the backend, the outbox and sink.
+    pub fn new(config: &RunnerConfig, options: RunnerOptions) -> Result<Self, RunnerError> {
+        if !(0.0..=1.0).contains(&options.start_soc) {
+            return Err(RunnerError::InvalidOption("the start state of charge must be in [0, 1]"));
+        }
+        let robot = config.robot()?;
+        let camera = config.camera()?;
+        let world = options.world;
+        let order = if options.order.is_empty() { world.landmarks.order() } else { options.order };
+        let mut mission = robot.as_ref().map_or_else(MissionConfig::default, MissionConfig::for_robot);
+        if let Some(b) = world.landmarks.battery {
+            mission.dock.battery = b;
+        }
+        let frames = options.out_dir.join("frames");
+        create_dir(&frames)?;
+        mission.frames_dir = Some(frames);
+        let start = world.landmarks.dock.or(world.landmarks.home).map_or_else(|| Pose2::new(0.0, 0.0, 0.0), |q| q.pose());
+        let detector = options.detector.as_ref().map(|d| d.build(camera.clone())).transpose().map_err(RunnerError::Detector)?;
+        let geometry = robot.as_ref().map_or_else(|| RobotConfig::default().geometry, |r| r.geometry);
+        let motors = robot.as_ref().and_then(|r| r.motors).unwrap_or_else(WheelMotorModels::omobot_published);
+        let (map, landmarks) = (world.map.clone(), world.landmarks.clone());
+        let backend = match config.backend {
+            BackendKind::Sim => {
+                let mut sim = SimConfig::omobot(options.seed, start, options.start_soc)?;
+                sim.geometry = geometry;
+                sim.motors = motors;
+                sim.body_radius_m = mission.safety.body_radius_m;
+                if let Some(c) = &camera {
+                    sim.camera = c.clone();
+                }
+                if let Some(r) = &robot {
+                    sim.lidar_range_m = r.lidar_range_m;
+                }
+                RunnerBackend::Sim(Box::new(SimBackend::new(world, options.images, sim)?))
+            }
+            BackendKind::Hardware => {
+                let r = robot.as_ref().ok_or(RunnerError::HardwareWithoutRobot)?;
+                let h = &config.hardware;
+                let hw = HardwareConfig {
+                    motor_port: (h.motor_port.clone().unwrap_or(r.motor_serial_port.clone()), h.motor_baud.unwrap_or(r.motor_baud_rate)),
+                    encoder_port: (
+                        h.encoder_port.clone().unwrap_or(r.encoder_serial_port.clone()),
+                        h.encoder_baud.unwrap_or(r.encoder_baud_rate),
+                    ),
+                    lidar_port: (h.lidar_port.clone().unwrap_or("/dev/ttyUSB0".into()), h.lidar_baud.unwrap_or(r.lidar_baud_rate)),
+                    camera_dir: h.camera_dir.clone(),
+                    volts_per_count: h.volts_per_count.ok_or(RunnerError::MissingVoltsPerCount)?,
+                    geometry,
+                    motors,
+                    beams: 450,
+                };
+                RunnerBackend::Hardware(Box::new(HardwareBackend::open(hw)?))
+            }
+        };
+        let mut patrol = Patrol::new(backend, map, landmarks, mission, start);
+        if let Some(d) = detector {
+            patrol = patrol.with_perception(d);
+        }
+        let outbox = Outbox::open(&options.out_dir.join("outbox"), RetryPolicy::default())?;
+        let mut to = if options.alert_to.is_empty() { config.alerts.to.clone() } else { options.alert_to };
+        if to.is_empty() {
+            to.push("responder@localhost".into());
+        }
+        let mut spec = SinkSpec::eml(to, &options.out_dir.join("alerts"));
+        spec.smtp_url = options.smtp_url.or(config.alerts.smtp_url.clone());
+        let sink = sink_for(&spec)?;
+        Ok(Self { patrol, order, outbox, sink, out_dir: options.out_dir })
+    }
+
+    /// The patrol.
+    pub fn patrol(&self) -> &Patrol<RunnerBackend> {
+        &self.patrol
+    }
+
+    /// The simulator, when the run is simulated (its ground truth).
+    pub fn sim(&self) -> Option<&SimBackend> {
+        match self.patrol.backend() {
+            RunnerBackend::Sim(s) => Some(s),
+            RunnerBackend::Hardware(_) => None,
+        }
+    }
+
+    /// The landmarks visited each round.
+    pub fn order(&self) -> &[String] {
+        &self.order
+    }
+
+    /// Runs one round: writes its log, queues its alerts (the fall alert with the decisive frame)
+    /// and flushes the outbox.
+    pub fn run_round(&mut self) -> Result<RoundSummary, RunnerError> {
+        let wall = Instant::now();
+        let report = self.patrol.run_round(&self.order)?;
+        let log_path = self.out_dir.join(format!("round-{}.json", report.round));
+        std::fs::write(&log_path, serde_json::to_string_pretty(&report)? + "\n")
+            .map_err(|source| RunnerError::Write { path: log_path.clone(), source })?;
+        let mut alerts = Vec::new();
+        for alert in alerts_for(&report, omobot_alert::now_unix_s()) {
+            let image = match (&report.outcome, &alert.kind) {
+                (RoundOutcome::PersonFallen { .. }, AlertKind::Fall) => report.decisive_png.as_deref(),
+                _ => None,
+            };
+            let queued = self.outbox.enqueue(&alert, image, omobot_alert::now_unix_s())?;
+            alerts.push((alert, queued));
+        }
+        let flush = self.outbox.flush(self.sink.as_mut(), omobot_alert::now_unix_s())?;
+        Ok(RoundSummary { report, log_path, alerts, flush, wall_s: wall.elapsed().as_secs_f64() })
+    }
+
+    /// Runs rounds on `schedule`, calling `on_round` after each; a run stops after four times the
+    /// rounds asked for even if battery aborts kept them from completing.
+    pub fn run(&mut self, schedule: &Schedule, mut on_round: impl FnMut(&RoundSummary)) -> Result<RunSummary, RunnerError> {
+        let wall = Instant::now();
+        let mut completed = 0usize;
+        let mut reports: Vec<RoundReport> = Vec::new();
+        let mut attempts = 0usize;
+        while completed < schedule.rounds && attempts < schedule.rounds * 4 {
+            attempts += 1;
+            let summary = self.run_round()?;
+            on_round(&summary);
+            if summary.report.outcome != RoundOutcome::AbortedForBattery {
+                completed += 1;
+            }
+            let elapsed_s = summary.report.ended_s - summary.report.started_s;
+            reports.push(summary.report);
+            if completed < schedule.rounds
+                && let Some(every_s) = schedule.every_s
+            {
+                self.patrol.wait((every_s - elapsed_s).max(0.0))?;
+            }
+        }
+        Ok(RunSummary { completed, reports, wall_s: wall.elapsed().as_secs_f64() })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_example_configuration_parses_and_unknown_keys_do_not() {
+        let example = Path::new(env!("CARGO_MANIFEST_DIR")).join("../config/omobot.example.toml");
+        let c = RunnerConfig::load(&example).unwrap();
+        assert_eq!(c.backend, BackendKind::Sim);
+        assert_eq!(c.hardware.volts_per_count, Some(0.0125));
+        assert_eq!(c.alerts.to, vec!["responder@example.org".to_string()]);
+        let bad: Result<RunnerConfig, _> = toml::from_str("backend = \"warp\"\n");
+        assert!(bad.unwrap_err().to_string().contains("warp"));
+        assert!(toml::from_str::<RunnerConfig>("[hardware]\nspeed = 1\n").is_err());
+        assert_eq!(toml::from_str::<RunnerConfig>("").unwrap(), RunnerConfig::default());
+    }
+
+    #[test]
+    fn world_files_need_landmarks_with_a_map_and_keep_the_cause() {
+        let dir = tempfile::tempdir().unwrap();
+        let yaml = World::builtin_home().map.save(dir.path(), "home").unwrap();
+        let files = WorldFiles { map: Some(yaml.clone()), ..WorldFiles::default() };
+        assert!(matches!(files.load(), Err(RunnerError::MapWithoutLandmarks)));
+        let bad = dir.path().join("l.json");
+        std::fs::write(&bad, "{").unwrap();
+        let err = WorldFiles { map: Some(yaml), landmarks: Some(bad), people: None }.load().unwrap_err();
+        assert!(matches!(err, RunnerError::Landmarks { .. }));
+        assert!(std::error::Error::source(&err).is_some());
+        assert_eq!(WorldFiles::default().load().unwrap().landmarks.order().len(), 3);
+    }
+
+    #[test]
+    fn a_simulated_run_without_a_detector_writes_logs_and_an_alert() {
+        let dir = tempfile::tempdir().unwrap();
+        let photo = Path::new(env!("CARGO_MANIFEST_DIR")).join("../assets/images/bus.jpg");
+        let images = ImageBank { upright: vec![photo], fallen: Vec::new() };
+        let mut options = RunnerOptions::new(World::builtin_home(), images, dir.path());
+        options.order = vec!["kitchen".into()];
+        let mut runner = PatrolRunner::new(&RunnerConfig::default(), options).unwrap();
+        let mut seen = 0;
+        let run = runner.run(&Schedule::new(1, None).unwrap(), |_| seen += 1).unwrap();
+        assert_eq!((run.completed, seen), (1, 1));
+        // Nobody can be seen without a detector: "person not found" goes to the outbox and the sink.
+        assert_eq!(run.reports[0].outcome, RoundOutcome::PersonNotFound);
+        assert!(dir.path().join("round-1.json").is_file());
+        let emails = std::fs::read_dir(dir.path().join("alerts")).unwrap().count();
+        assert_eq!(emails, 1);
+        assert_eq!(runner.sim().unwrap().collisions, 0);
+        assert!(Schedule::new(0, None).is_err() && Schedule::new(1, Some(-1.0)).is_err());
+    }
+}

@@ -1,0 +1,334 @@
+//! The default backend: a seeded simulation of the Omobot base in a [`World`].
+//!
+//! - Drive: body twist → mecanum inverse kinematics → PWM through the identified motor models →
+//!   [`omobot_drive::sim::DriveSim`] (wheel speeds follow the motor curves with a lag and noise).
+//! - Odometry: the wheel speeds as the encoders report them (noise, and a small per-wheel scale
+//!   error that makes dead reckoning drift), through forward kinematics.
+//! - LiDAR: LD19-like, 450 beams per turn, 12 m, σ = 1 cm noise, 1 % dropped returns, ray-cast on
+//!   the true layout (sphere tracing on its distance field) and on the people.
+//! - Camera: 0.15 m high with the calibration's field of view; when a person is within 6 m, in
+//!   the field of view and in line of sight, it returns a real photo of the right kind (upright or
+//!   fallen) from an [`ImageBank`], the same photo for the same viewpoint; otherwise nothing.
+//! - Battery: [`Battery`]; it charges when the robot is within 0.15 m of the dock.
+//! - Collisions of the true body with the layout or a person are counted and stop the motion.
+//!
+//! Nothing sleeps: a step costs what its computation costs.
+
+use omobot_core::{LaserScan, PinholeCamera};
+use omobot_drive::sim::{DriveSim, MeasuredCurve};
+use omobot_drive::{BodyTwist, MecanumGeometry, Pose2, SysIdController, WheelController, WheelMotorModels, WheelSpeeds};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rand_distr::{Distribution, Normal};
+
+use crate::backend::{BackendError, Frame, RobotBackend};
+use crate::battery::Battery;
+use crate::costmap::Costmap;
+use crate::images::ImageBank;
+use crate::landmarks::PersonState;
+use crate::world::World;
+
+/// Simulator settings.
+#[derive(Debug, Clone)]
+pub struct SimConfig {
+    /// Seed of every random draw.
+    pub seed: u64,
+    /// Base geometry.
+    pub geometry: MecanumGeometry,
+    /// Motor models used by the controller and, as curves, by the simulated wheels.
+    pub motors: WheelMotorModels,
+    /// Wheel speed noise (fraction).
+    pub wheel_noise: f64,
+    /// Encoder scale errors per wheel (fraction), the source of odometry drift.
+    pub encoder_scale_error: [f64; 4],
+    /// Robot body radius for collisions, metres.
+    pub body_radius_m: f64,
+    /// Camera intrinsics (their field of view matters).
+    pub camera: PinholeCamera,
+    /// Camera position in the robot frame (x forward), metres.
+    pub camera_offset_m: f64,
+    /// Largest distance at which the camera sees a person, metres.
+    pub camera_range_m: f64,
+    /// LiDAR beams per turn.
+    pub lidar_beams: usize,
+    /// LiDAR range, metres.
+    pub lidar_range_m: (f64, f64),
+    /// LiDAR range noise, metres.
+    pub lidar_noise_m: f64,
+    /// LiDAR position in the robot frame, metres.
+    pub lidar_offset_m: (f64, f64),
+    /// Starting pose `T_map_robot`.
+    pub start: Pose2,
+    /// Starting battery.
+    pub battery: Battery,
+}
+
+impl SimConfig {
+    /// The Omobot robot: default geometry, the motor calibration of its `omobot.yaml`, 2 % wheel
+    /// noise, encoder scale errors of about 1 %, a camera with the robot camera's field of view
+    /// (1280×720), an LD19 of 450 beams, starting at `start` with the battery at `soc`.
+    pub fn omobot(seed: u64, start: Pose2, soc: f64) -> Result<Self, BackendError> {
+        Ok(Self {
+            seed,
+            geometry: MecanumGeometry::default(),
+            motors: WheelMotorModels::omobot_published(),
+            wheel_noise: 0.02,
+            encoder_scale_error: [0.01, -0.008, 0.006, -0.012],
+            body_radius_m: omobot_drive::RobotConfig::default().body_radius_m,
+            camera: PinholeCamera::from_hfov(omobot_core::OMOBOT_CAMERA_HFOV_RAD, 1280, 720).map_err(BackendError::CameraModel)?,
+            camera_offset_m: 0.108,
+            camera_range_m: 6.0,
+            lidar_beams: 450,
+            lidar_range_m: (0.02, 12.0),
+            lidar_noise_m: 0.01,
+            lidar_offset_m: (0.108, 0.0),
+            start,
+            battery: Battery::new(crate::battery::BatteryConfig::default(), soc),
+        })
+    }
+}
+
+/// The simulated robot and world.
+pub struct SimBackend {
+    world: World,
+    truth_field: Costmap,
+    config: SimConfig,
+    drive: DriveSim,
+    controller: SysIdController,
+    battery: Battery,
+    time_s: f64,
+    rng: ChaCha8Rng,
+    images: ImageBank,
+    last_wheels: WheelSpeeds,
+    moving: bool,
+    encoder_noise: Normal<f64>,
+    /// The people's body circles (x, y, r), fixed for the run.
+    person_circles: Vec<(f64, f64, f64)>,
+    lidar_noise: Normal<f64>,
+    /// Decoded photos by file (a viewpoint shows the same photo again).
+    photo_cache: std::collections::HashMap<std::path::PathBuf, image::RgbImage>,
+    /// Collisions so far (each blocked step counts once).
+    pub collisions: usize,
+    /// True trajectory: (t, x, y, θ), every 0.5 s.
+    pub trajectory: Vec<(f64, f64, f64, f64)>,
+    /// Camera frames that showed a person: (t, photo).
+    pub photos_shown: Vec<(f64, String)>,
+}
+
+fn ray_circle(o: (f64, f64), d: (f64, f64), c: (f64, f64, f64)) -> Option<f64> {
+    let (fx, fy) = (o.0 - c.0, o.1 - c.1);
+    let b = fx * d.0 + fy * d.1;
+    let cc = fx * fx + fy * fy - c.2 * c.2;
+    let disc = b * b - cc;
+    if disc < 0.0 {
+        return None;
+    }
+    let t = -b - disc.sqrt();
+    (t >= 0.0).then_some(t)
+}
+
+impl SimBackend {
+    /// A simulator of `world` with photos from `images`.
+    pub fn new(world: World, images: ImageBank, config: SimConfig) -> Result<Self, BackendError> {
+        let curves = [0, 1, 2, 3].map(|w| MeasuredCurve::from_model(&config.motors.wheels[w]));
+        let mut drive = DriveSim::from_curves(config.geometry, curves, config.wheel_noise, config.seed).ok_or(BackendError::WheelNoise)?;
+        drive.pose = config.start;
+        let truth_field = Costmap::new(&world.truth, 0.0, 0.0, 0.0);
+        for p in &world.people {
+            let photos = match p.state {
+                PersonState::Fallen => &images.fallen,
+                PersonState::Upright => &images.upright,
+            };
+            if photos.is_empty() {
+                return Err(BackendError::NoPhoto { person: p.name.clone(), state: p.state });
+            }
+        }
+        let setup = BackendError::Noise;
+        Ok(Self {
+            encoder_noise: Normal::new(0.0, 0.01).map_err(setup)?,
+            lidar_noise: Normal::new(0.0, config.lidar_noise_m.abs()).map_err(setup)?,
+            photo_cache: std::collections::HashMap::new(),
+            person_circles: world.people.iter().flat_map(|p| p.circles()).collect(),
+            controller: SysIdController { models: config.motors, max_pwm: 255.0 },
+            battery: config.battery,
+            rng: ChaCha8Rng::seed_from_u64(config.seed.wrapping_add(1)),
+            truth_field,
+            drive,
+            world,
+            images,
+            time_s: 0.0,
+            last_wheels: WheelSpeeds::default(),
+            moving: false,
+            collisions: 0,
+            trajectory: vec![(0.0, config.start.x_m, config.start.y_m, config.start.theta_rad)],
+            photos_shown: Vec::new(),
+            config,
+        })
+    }
+
+    /// The true pose `T_map_robot`.
+    pub fn true_pose(&self) -> Pose2 {
+        self.drive.pose
+    }
+
+    /// The world simulated.
+    pub fn world(&self) -> &World {
+        &self.world
+    }
+
+    /// Whether the robot is on the dock now.
+    pub fn on_dock_now(&self) -> bool {
+        self.on_dock()
+    }
+
+    /// The battery.
+    pub fn battery(&self) -> &Battery {
+        &self.battery
+    }
+
+    fn collides(&self, p: &Pose2) -> bool {
+        let r = self.config.body_radius_m;
+        if self.truth_field.distance_at(p.x_m, p.y_m) < r {
+            return true;
+        }
+        self.person_circles.iter().any(|&(x, y, pr)| (x - p.x_m).hypot(y - p.y_m) < r + pr)
+    }
+
+    /// Distance along a ray to the first wall or person, up to `max_m`.
+    fn cast(&self, o: (f64, f64), angle: f64, max_m: f64, include_people: bool) -> f64 {
+        let d = (angle.cos(), angle.sin());
+        let mut t = 0.0;
+        let res = self.world.truth.resolution_m;
+        let mut hit = max_m;
+        while t < max_m {
+            let (x, y) = (o.0 + d.0 * t, o.1 + d.1 * t);
+            let dist = self.truth_field.distance_at(x, y);
+            if dist < 0.5 * res {
+                hit = t;
+                break;
+            }
+            t += (dist - 0.5 * res).max(0.25 * res);
+        }
+        if include_people {
+            for &c in &self.person_circles {
+                if let Some(tp) = ray_circle(o, d, c) {
+                    hit = hit.min(tp);
+                }
+            }
+        }
+        hit
+    }
+
+    fn in_view(&self, pose: &Pose2) -> Option<(usize, f64)> {
+        let (s, c) = pose.theta_rad.sin_cos();
+        let cam = (pose.x_m + c * self.config.camera_offset_m, pose.y_m + s * self.config.camera_offset_m);
+        let half = self.config.camera.hfov_rad() / 2.0;
+        let mut best: Option<(usize, f64)> = None;
+        for (k, p) in self.world.people.iter().enumerate() {
+            let (dx, dy) = (p.x - cam.0, p.y - cam.1);
+            let dist = dx.hypot(dy);
+            let bearing = omobot_core::wrap_to_pi(dy.atan2(dx) - pose.theta_rad);
+            if dist > self.config.camera_range_m || bearing.abs() > half * 0.9 {
+                continue;
+            }
+            // Line of sight to the person's centre through the true layout.
+            let wall = self.cast(cam, dy.atan2(dx), dist, false);
+            if wall + 0.05 < dist - 0.3 {
+                continue;
+            }
+            if best.is_none_or(|b| dist < b.1) {
+                best = Some((k, dist));
+            }
+        }
+        best
+    }
+}
+
+impl RobotBackend for SimBackend {
+    fn step(&mut self, twist: &BodyTwist, dt_s: f64) -> Result<BodyTwist, BackendError> {
+        let cmd = self.controller.command(&self.config.geometry, twist);
+        let before = self.drive.pose;
+        let after = self.drive.step(&cmd, dt_s);
+        if self.collides(&after) && !self.collides(&before) {
+            self.collisions += 1;
+            self.drive.pose = before;
+            self.drive.wheels = WheelSpeeds::default();
+        }
+        self.time_s += dt_s;
+        let w = self.drive.wheels.to_array();
+        self.moving = w.iter().any(|v| v.abs() > 0.05);
+        let on_dock = self.on_dock();
+        self.battery.step(dt_s, self.moving, on_dock);
+        let measured =
+            WheelSpeeds::from_array([0, 1, 2, 3].map(|i| {
+                w[i] * (1.0 + self.config.encoder_scale_error[i]) + self.encoder_noise.sample(&mut self.rng) * w[i].abs().min(1.0)
+            }));
+        let mean = WheelSpeeds::from_array([0, 1, 2, 3].map(|i| 0.5 * (measured.to_array()[i] + self.last_wheels.to_array()[i])));
+        self.last_wheels = measured;
+        if ((self.time_s / 0.5).floor() - ((self.time_s - dt_s) / 0.5).floor()) >= 1.0 {
+            let p = self.drive.pose;
+            self.trajectory.push((self.time_s, p.x_m, p.y_m, p.theta_rad));
+        }
+        Ok(self.config.geometry.forward(&mean))
+    }
+
+    fn scan(&mut self) -> Result<Option<LaserScan>, BackendError> {
+        let pose = self.drive.pose;
+        let (s, c) = pose.theta_rad.sin_cos();
+        let o = (
+            pose.x_m + c * self.config.lidar_offset_m.0 - s * self.config.lidar_offset_m.1,
+            pose.y_m + s * self.config.lidar_offset_m.0 + c * self.config.lidar_offset_m.1,
+        );
+        let n = self.config.lidar_beams.max(8);
+        let inc = std::f64::consts::TAU / n as f64;
+        let (rmin, rmax) = self.config.lidar_range_m;
+        let ranges = (0..n)
+            .map(|k| {
+                let a = -std::f64::consts::PI + k as f64 * inc;
+                let r = self.cast(o, pose.theta_rad + a, rmax, true);
+                if r >= rmax || self.rng.random_bool(0.01) { f64::INFINITY } else { (r + self.lidar_noise.sample(&mut self.rng)).max(rmin) }
+            })
+            .collect();
+        Ok(Some(LaserScan {
+            angle_min_rad: -std::f64::consts::PI,
+            angle_increment_rad: inc,
+            ranges_m: ranges,
+            range_min_m: rmin,
+            range_max_m: rmax,
+        }))
+    }
+
+    fn battery_voltage_v(&mut self) -> Result<f64, BackendError> {
+        Ok(self.battery.voltage_v())
+    }
+
+    fn capture(&mut self) -> Result<Option<Frame>, BackendError> {
+        let pose = self.drive.pose;
+        let Some((k, _)) = self.in_view(&pose) else { return Ok(None) };
+        let person = &self.world.people[k];
+        // The same photo for the same viewpoint (0.25 m cells, 45° sectors).
+        let key = ((pose.x_m / 0.25).round() as i64, (pose.y_m / 0.25).round() as i64, (pose.theta_rad / 0.785).round() as i64, k);
+        let path = self
+            .images
+            .pick(person.state, self.config.seed, key)
+            .ok_or_else(|| BackendError::NoPhoto { person: person.name.clone(), state: person.state })?;
+        let image = match self.photo_cache.get(&path) {
+            Some(img) => img.clone(),
+            None => {
+                let img = omobot_vision::load_rgb(&path).map_err(BackendError::Camera)?;
+                self.photo_cache.insert(path.clone(), img.clone());
+                img
+            }
+        };
+        self.photos_shown.push((self.time_s, path.display().to_string()));
+        Ok(Some(Frame { image, source: Some(path) }))
+    }
+
+    fn on_dock(&self) -> bool {
+        self.world.landmarks.dock.is_some_and(|d| (d.x - self.drive.pose.x_m).hypot(d.y - self.drive.pose.y_m) < 0.15)
+    }
+
+    fn time_s(&self) -> f64 {
+        self.time_s
+    }
+}

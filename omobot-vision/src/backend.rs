@@ -1,0 +1,252 @@
+//! Inference backends behind one trait: ONNX Runtime (dynamically loaded) and, with the `tract`
+//! feature, the pure-Rust tract-onnx.
+
+use std::path::Path;
+
+use ndarray::{Array3, ArrayView4, Ix3};
+
+use crate::decode::POSE_ROWS;
+use crate::error::VisionError;
+
+/// What a model accepts: fixed sizes are `Some`, dynamic axes `None`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct InputSpec {
+    /// Batch size, or `None` when the batch axis is dynamic.
+    pub batch: Option<usize>,
+    /// Input height, or `None` when dynamic (then any multiple of 32 works).
+    pub height: Option<u32>,
+    /// Input width, or `None` when dynamic.
+    pub width: Option<u32>,
+}
+
+/// A YOLO pose network: `[N, 3, H, W]` RGB 0..1 in, `[N, 56, A]` out.
+pub trait PoseModel: Send {
+    /// The model's input axes.
+    fn input_spec(&self) -> InputSpec;
+    /// Runs a batch.
+    fn run(&mut self, input: ArrayView4<'_, f32>) -> Result<Array3<f32>, VisionError>;
+    /// Human-readable backend name (`onnxruntime`, `tract`).
+    fn backend_name(&self) -> &'static str;
+}
+
+/// Which backend [`load_model`] uses.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum BackendChoice {
+    /// ONNX Runtime when its library is found, else tract when compiled in.
+    #[default]
+    Auto,
+    /// ONNX Runtime only.
+    OnnxRuntime,
+    /// tract only (requires the `tract` feature).
+    Tract,
+}
+
+impl std::str::FromStr for BackendChoice {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "auto" => Ok(Self::Auto),
+            "ort" | "onnxruntime" => Ok(Self::OnnxRuntime),
+            "tract" => Ok(Self::Tract),
+            other => Err(format!("unknown backend `{other}` (expected auto, ort or tract)")),
+        }
+    }
+}
+
+/// Loads a pose model with the chosen backend, using `threads` intra-op threads (0 = backend default).
+pub fn load_model(path: &Path, choice: BackendChoice, threads: usize) -> Result<Box<dyn PoseModel>, VisionError> {
+    if !path.is_file() {
+        return Err(VisionError::ModelNotFound { name: path.display().to_string(), searched: vec![path.to_path_buf()] });
+    }
+    match choice {
+        BackendChoice::OnnxRuntime => Ok(Box::new(ort_backend::OrtPoseModel::load(path, threads)?)),
+        BackendChoice::Tract => load_tract(path),
+        BackendChoice::Auto => match ort_backend::OrtPoseModel::load(path, threads) {
+            Ok(m) => Ok(Box::new(m)),
+            Err(VisionError::RuntimeNotFound { searched }) => {
+                if cfg!(feature = "tract") {
+                    load_tract(path)
+                } else {
+                    Err(VisionError::RuntimeNotFound { searched })
+                }
+            }
+            Err(e) => Err(e),
+        },
+    }
+}
+
+#[cfg(feature = "tract")]
+fn load_tract(path: &Path) -> Result<Box<dyn PoseModel>, VisionError> {
+    Ok(Box::new(tract_backend::TractPoseModel::load(path)?))
+}
+
+#[cfg(not(feature = "tract"))]
+fn load_tract(_path: &Path) -> Result<Box<dyn PoseModel>, VisionError> {
+    Err(VisionError::BackendUnavailable("tract"))
+}
+
+fn check_output(out: &Array3<f32>, batch: usize) -> Result<(), VisionError> {
+    let s = out.shape();
+    if s[0] != batch || s[1] != POSE_ROWS {
+        return Err(VisionError::UnsupportedModel(format!(
+            "output shape {s:?} is not [{batch}, {POSE_ROWS}, anchors]: not a 17-keypoint YOLO pose model"
+        )));
+    }
+    Ok(())
+}
+
+mod ort_backend {
+    use super::*;
+    use ort::session::Session;
+    use ort::value::{TensorRef, ValueType};
+
+    /// ONNX Runtime session of a pose model.
+    pub struct OrtPoseModel {
+        session: Session,
+        spec: InputSpec,
+        input_name: String,
+    }
+
+    fn dim(d: i64) -> Option<u32> {
+        u32::try_from(d).ok().filter(|&v| v > 0)
+    }
+
+    impl OrtPoseModel {
+        pub fn load(path: &Path, threads: usize) -> Result<Self, VisionError> {
+            let env = crate::runtime::environment()?;
+            let err = |e: ort::Error| VisionError::ModelLoad { path: path.to_path_buf(), source: std::sync::Arc::new(e) };
+            let mut builder = Session::builder(env).map_err(err)?;
+            if threads > 0 {
+                builder = builder.with_intra_threads(threads).map_err(|e| err(e.into()))?;
+            }
+            let session = builder.commit_from_file(path).map_err(err)?;
+            let input = session.inputs().first().ok_or_else(|| VisionError::UnsupportedModel("model has no input".into()))?;
+            let spec = match input.dtype() {
+                ValueType::Tensor { shape, .. } if shape.len() == 4 && (shape[1] == 3 || shape[1] < 0) => {
+                    InputSpec { batch: usize::try_from(shape[0]).ok().filter(|&b| b > 0), height: dim(shape[2]), width: dim(shape[3]) }
+                }
+                other => return Err(VisionError::UnsupportedModel(format!("input is {other}, expected a [N, 3, H, W] tensor"))),
+            };
+            let input_name = input.name().to_string();
+            Ok(Self { session, spec, input_name })
+        }
+    }
+
+    impl PoseModel for OrtPoseModel {
+        fn input_spec(&self) -> InputSpec {
+            self.spec
+        }
+
+        fn run(&mut self, input: ArrayView4<'_, f32>) -> Result<Array3<f32>, VisionError> {
+            let batch = input.shape()[0];
+            let tensor = TensorRef::from_array_view(input).map_err(VisionError::inference)?;
+            let outputs = self.session.run(ort::inputs![self.input_name.as_str() => tensor]).map_err(VisionError::inference)?;
+            let first = outputs.values().next().ok_or_else(|| VisionError::UnsupportedModel("the model produced no output".into()))?;
+            let view = first.try_extract_array::<f32>().map_err(VisionError::inference)?;
+            let out = view
+                .into_dimensionality::<Ix3>()
+                .map_err(|_| VisionError::UnsupportedModel("output is not a 3-D tensor".into()))?
+                .to_owned();
+            check_output(&out, batch)?;
+            Ok(out)
+        }
+
+        fn backend_name(&self) -> &'static str {
+            "onnxruntime"
+        }
+    }
+}
+
+#[cfg(feature = "tract")]
+mod tract_backend {
+    use super::*;
+    use std::collections::HashMap;
+    use std::sync::Arc;
+    use tract_onnx::prelude::*;
+    use tract_onnx::tract_hir::infer::Factoid;
+
+    type Plan = Arc<TypedRunnableModel>;
+
+    /// tract model: the parsed graph plus one optimised plan per input shape used so far.
+    pub struct TractPoseModel {
+        model: InferenceModel,
+        spec: InputSpec,
+        plans: HashMap<[usize; 4], Plan>,
+        path: std::path::PathBuf,
+    }
+
+    impl TractPoseModel {
+        pub fn load(path: &Path) -> Result<Self, VisionError> {
+            let err = |e: TractError| VisionError::ModelLoad {
+                path: path.to_path_buf(),
+                source: std::sync::Arc::from(Box::<dyn std::error::Error + Send + Sync>::from(e)),
+            };
+            let model = tract_onnx::onnx().with_ignore_value_info(true).model_for_path(path).map_err(err)?;
+            // The declared input shape survives `with_ignore_value_info` (it drops only the
+            // intermediate values' facts), so one parse serves both.
+            let fact = model.input_fact(0).map_err(err)?;
+            let dims: Vec<Option<usize>> = match fact.shape.dims().map(|d| d.concretize()).collect::<Option<Vec<_>>>() {
+                Some(d) => d.iter().map(|d| d.as_i64().and_then(|v| usize::try_from(v).ok()).filter(|&v| v > 0)).collect(),
+                None => vec![None; 4],
+            };
+            if dims.len() != 4 {
+                return Err(VisionError::UnsupportedModel(format!("input has rank {}, expected [N, 3, H, W]", dims.len())));
+            }
+            let spec = InputSpec {
+                batch: dims[0],
+                height: dims[2].and_then(|v| u32::try_from(v).ok()),
+                width: dims[3].and_then(|v| u32::try_from(v).ok()),
+            };
+            Ok(Self { model, spec, plans: HashMap::new(), path: path.to_path_buf() })
+        }
+
+        fn plan(&mut self, shape: [usize; 4]) -> Result<Plan, VisionError> {
+            if let Some(p) = self.plans.get(&shape) {
+                return Ok(p.clone());
+            }
+            let err = |e: TractError| VisionError::ModelLoad {
+                path: self.path.clone(),
+                source: std::sync::Arc::from(Box::<dyn std::error::Error + Send + Sync>::from(e)),
+            };
+            let plan = self
+                .model
+                .clone()
+                .with_input_fact(0, f32::fact(shape).into())
+                .and_then(|m| m.into_optimized())
+                .and_then(|m| m.into_runnable())
+                .map_err(err)?;
+            self.plans.insert(shape, plan.clone());
+            Ok(plan)
+        }
+    }
+
+    impl PoseModel for TractPoseModel {
+        fn input_spec(&self) -> InputSpec {
+            self.spec
+        }
+
+        fn run(&mut self, input: ArrayView4<'_, f32>) -> Result<Array3<f32>, VisionError> {
+            let s = input.shape();
+            let shape = [s[0], s[1], s[2], s[3]];
+            let plan = self.plan(shape)?;
+            let tensor: Tensor = input.to_owned().into();
+            let result = plan
+                .run(tvec!(tensor.into()))
+                .map_err(|e| VisionError::Inference(std::sync::Arc::from(Box::<dyn std::error::Error + Send + Sync>::from(e))))?;
+            let first = result.first().ok_or_else(|| VisionError::UnsupportedModel("the model produced no output".into()))?;
+            let view = first
+                .to_plain_array_view::<f32>()
+                .map_err(|e| VisionError::Inference(std::sync::Arc::from(Box::<dyn std::error::Error + Send + Sync>::from(e))))?;
+            let out = view
+                .into_dimensionality::<Ix3>()
+                .map_err(|_| VisionError::UnsupportedModel("output is not a 3-D tensor".into()))?
+                .to_owned();
+            check_output(&out, shape[0])?;
+            Ok(out)
+        }
+
+        fn backend_name(&self) -> &'static str {
+            "tract"
+        }
+    }
+}

@@ -1,0 +1,326 @@
+//! The pose pipeline: letterbox (optionally fused with a viewpoint warp) → model → decode + NMS →
+//! coordinates in the input image's pixels; and the paper's search over sampled viewpoints.
+
+use std::path::Path;
+
+use image::RgbImage;
+use nalgebra::Point2;
+use ndarray::{Array3, Array4, ArrayView4, Axis};
+use omobot_core::{BoxXyxy, Homography, Keypoint, Person, ViewSample};
+use serde::{Deserialize, Serialize};
+
+use crate::backend::{BackendChoice, InputSpec, PoseModel, load_model};
+use crate::decode::{DecodeParams, decode_predictions};
+use crate::error::VisionError;
+use crate::preprocess::{LetterboxGeometry, fill_input};
+use crate::scores::best_score;
+
+/// Settings of the pipeline.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DetectConfig {
+    /// Decoder thresholds.
+    pub decode: DecodeParams,
+    /// Square input size used when the model's height/width are dynamic (Ultralytics' `imgsz`, 640).
+    pub input_size: u32,
+    /// Intra-op threads for the backend (0 = its default).
+    pub threads: usize,
+}
+
+impl Default for DetectConfig {
+    fn default() -> Self {
+        Self { decode: DecodeParams::default(), input_size: 640, threads: 0 }
+    }
+}
+
+/// How [`PoseEstimator::detect_views`] searches the sampled views.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case", tag = "mode")]
+pub enum ViewSearch {
+    /// Every view at full input size (K model runs' worth of work, batched when possible).
+    Exhaustive,
+    /// Rank every view at a reduced square input size, then run only the best at full size.
+    /// Needs a model with dynamic height/width; with a fixed-size model it is [`ViewSearch::Exhaustive`].
+    Ranked {
+        /// Input size for ranking, a multiple of 32 (e.g. 320).
+        rank_input_size: u32,
+    },
+}
+
+/// The view searches, as a plain choice (for command lines); [`ViewSearch::new`] adds the size.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
+#[serde(rename_all = "snake_case")]
+pub enum SearchKind {
+    /// Every view at full size.
+    Exhaustive,
+    /// Rank the views at a reduced size, run the best at full size.
+    #[default]
+    Ranked,
+}
+
+impl From<ViewSearch> for SearchKind {
+    fn from(search: ViewSearch) -> Self {
+        match search {
+            ViewSearch::Exhaustive => Self::Exhaustive,
+            ViewSearch::Ranked { .. } => Self::Ranked,
+        }
+    }
+}
+
+impl ViewSearch {
+    /// The search of `kind`, ranking at `rank_input_size` (a multiple of 32) when ranked.
+    pub fn new(kind: SearchKind, rank_input_size: u32) -> Self {
+        match kind {
+            SearchKind::Exhaustive => Self::Exhaustive,
+            SearchKind::Ranked => Self::Ranked { rank_input_size },
+        }
+    }
+}
+
+/// Which view won, and why.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct ViewChoice {
+    /// Index into the views given.
+    pub index: usize,
+    /// The view's plane distance, metres.
+    pub distance_m: f64,
+    /// The view's virtual-camera pitch, radians.
+    pub pitch_rad: f64,
+    /// Robot pixels → virtual pixels.
+    pub homography: Homography,
+    /// Best person score in that view.
+    pub best_score: f32,
+}
+
+/// The result of a viewpoint search; persons are in the input image's pixels.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ViewDetection {
+    /// Persons of the chosen view, mapped back with H⁻¹.
+    pub persons: Vec<Person>,
+    /// The chosen view, `None` when no view had a person.
+    pub chosen: Option<ViewChoice>,
+    /// Best person score of each view at the size it was ranked (0 for none).
+    pub view_scores: Vec<f32>,
+}
+
+/// A loaded pose model with its pipeline settings.
+pub struct PoseEstimator {
+    model: Box<dyn PoseModel>,
+    config: DetectConfig,
+}
+
+fn clip_point(x: f32, y: f32, w: f32, h: f32) -> (f32, f32) {
+    (x.clamp(0.0, w), y.clamp(0.0, h))
+}
+
+impl PoseEstimator {
+    /// Loads a model file with a backend.
+    pub fn load(path: &Path, backend: BackendChoice, config: DetectConfig) -> Result<Self, VisionError> {
+        let model = load_model(path, backend, config.threads)?;
+        Self::new(model, config)
+    }
+
+    /// Wraps an already loaded model.
+    pub fn new(model: Box<dyn PoseModel>, config: DetectConfig) -> Result<Self, VisionError> {
+        if config.input_size == 0 || !config.input_size.is_multiple_of(32) {
+            return Err(VisionError::InvalidParameter(format!("input size {} is not a positive multiple of 32", config.input_size)));
+        }
+        Ok(Self { model, config })
+    }
+
+    /// The backend in use.
+    pub fn backend_name(&self) -> &'static str {
+        self.model.backend_name()
+    }
+
+    /// The model's input axes.
+    pub fn input_spec(&self) -> InputSpec {
+        self.model.input_spec()
+    }
+
+    /// The pipeline settings.
+    pub fn config(&self) -> &DetectConfig {
+        &self.config
+    }
+
+    /// The full-size model input (width, height): the model's own when fixed, else `input_size`.
+    pub fn input_size(&self) -> (u32, u32) {
+        let spec = self.model.input_spec();
+        (spec.width.unwrap_or(self.config.input_size), spec.height.unwrap_or(self.config.input_size))
+    }
+
+    fn dynamic_size(&self) -> bool {
+        let spec = self.model.input_spec();
+        spec.width.is_none() && spec.height.is_none()
+    }
+
+    /// Builds a model input batch: one slot per view (`None` = the robot's own view), each the
+    /// image letterboxed (and warped) to `width`×`height`. Returns the batch and the letterbox
+    /// geometry, which every slot shares.
+    pub fn prepare(&self, image: &RgbImage, views: &[Option<&Homography>], width: u32, height: u32) -> (Array4<f32>, LetterboxGeometry) {
+        let mut batch = Array4::<f32>::zeros((views.len(), 3, height as usize, width as usize));
+        let geometry = LetterboxGeometry::new(image.width(), image.height(), width, height);
+        for (mut slot, view) in batch.axis_iter_mut(Axis(0)).zip(views) {
+            if let Some(buf) = slot.as_slice_mut() {
+                fill_input(image, *view, &geometry, buf);
+            }
+        }
+        (batch, geometry)
+    }
+
+    /// Runs the model on a batch, splitting it into single images when the model's batch is fixed at 1.
+    pub fn infer(&mut self, batch: ArrayView4<'_, f32>) -> Result<Array3<f32>, VisionError> {
+        let n = batch.shape()[0];
+        match self.model.input_spec().batch {
+            Some(b) if b != n => {
+                if b != 1 {
+                    return Err(VisionError::UnsupportedModel(format!("model has a fixed batch of {b}")));
+                }
+                let parts =
+                    (0..n).map(|i| self.model.run(batch.slice(ndarray::s![i..i + 1, .., .., ..]))).collect::<Result<Vec<_>, _>>()?;
+                let views: Vec<_> = parts.iter().map(|p| p.view()).collect();
+                ndarray::concatenate(Axis(0), &views).map_err(VisionError::inference)
+            }
+            _ => self.model.run(batch),
+        }
+    }
+
+    /// Decodes a batch output and maps each slot's persons into the source image's pixels
+    /// (undoing the letterbox, then H⁻¹ for warped slots; clipped to the image).
+    pub fn postprocess(&self, output: &Array3<f32>, geometry: &LetterboxGeometry, views: &[Option<&Homography>]) -> Vec<Vec<Person>> {
+        output
+            .axis_iter(Axis(0))
+            .zip(views)
+            .map(|(head, view)| decode_predictions(head, &self.config.decode).into_iter().map(|p| to_source(&p, geometry, *view)).collect())
+            .collect()
+    }
+
+    /// Detects persons in the robot's own view (no warp), in the image's pixels.
+    pub fn detect(&mut self, image: &RgbImage) -> Result<Vec<Person>, VisionError> {
+        let (w, h) = self.input_size();
+        let views = [None];
+        let (batch, geom) = self.prepare(image, &views, w, h);
+        let out = self.infer(batch.view())?;
+        Ok(self.postprocess(&out, &geom, &views).pop().unwrap_or_default())
+    }
+
+    /// Detects persons in the image warped by `view` (source pixels → virtual pixels, the virtual
+    /// image having the source's size), in the warped image's pixels: what the model sees when the
+    /// camera is moved as `view` says. Used by the pitch-robustness experiment.
+    pub fn detect_warped(&mut self, image: &RgbImage, view: &Homography) -> Result<Vec<Person>, VisionError> {
+        let (w, h) = self.input_size();
+        let (batch, geom) = self.prepare(image, &[Some(view)], w, h);
+        let out = self.infer(batch.view())?;
+        Ok(self.postprocess(&out, &geom, &[None]).pop().unwrap_or_default())
+    }
+
+    fn run_views(&mut self, image: &RgbImage, views: &[Option<&Homography>], w: u32, h: u32) -> Result<Vec<Vec<Person>>, VisionError> {
+        let (batch, geom) = self.prepare(image, views, w, h);
+        let out = self.infer(batch.view())?;
+        Ok(self.postprocess(&out, &geom, views))
+    }
+
+    /// The paper's human-viewpoint search: warp the frame with each sampled homography, run the
+    /// model, keep the view whose best person score is highest, and return its persons mapped
+    /// back into the input image's pixels.
+    pub fn detect_views(&mut self, image: &RgbImage, views: &[ViewSample], search: ViewSearch) -> Result<ViewDetection, VisionError> {
+        if views.is_empty() {
+            return Err(VisionError::InvalidParameter("no views to search".into()));
+        }
+        let homs: Vec<Option<&Homography>> = views.iter().map(|v| Some(&v.homography)).collect();
+        let (w, h) = self.input_size();
+        let ranked = match search {
+            ViewSearch::Ranked { rank_input_size } if self.dynamic_size() && rank_input_size < w.min(h) => {
+                if rank_input_size == 0 || !rank_input_size.is_multiple_of(32) {
+                    return Err(VisionError::InvalidParameter(format!(
+                        "rank input size {rank_input_size} is not a positive multiple of 32"
+                    )));
+                }
+                Some(rank_input_size)
+            }
+            _ => None,
+        };
+        let (view_scores, persons_of_best, best) = match ranked {
+            None => {
+                let per_view = self.run_views(image, &homs, w, h)?;
+                let scores: Vec<f32> = per_view.iter().map(|p| best_score(p)).collect();
+                let best = argmax(&scores);
+                let persons = best.map(|i| per_view[i].clone()).unwrap_or_default();
+                (scores, persons, best)
+            }
+            Some(size) => {
+                let per_view = self.run_views(image, &homs, size, size)?;
+                let scores: Vec<f32> = per_view.iter().map(|p| best_score(p)).collect();
+                // Nothing at the reduced size: look at the middle view at full size.
+                let pick = argmax(&scores).unwrap_or(views.len() / 2);
+                let full = self.run_views(image, &[homs[pick]], w, h)?.pop().unwrap_or_default();
+                let best = if full.is_empty() { None } else { Some(pick) };
+                (scores, full, best)
+            }
+        };
+        let chosen = best.map(|i| ViewChoice {
+            index: i,
+            distance_m: views[i].distance_m,
+            pitch_rad: views[i].pitch_rad,
+            homography: views[i].homography,
+            best_score: best_score(&persons_of_best),
+        });
+        Ok(ViewDetection { persons: if chosen.is_some() { persons_of_best } else { Vec::new() }, chosen, view_scores })
+    }
+}
+
+fn argmax(scores: &[f32]) -> Option<usize> {
+    let mut best: Option<usize> = None;
+    for (i, &s) in scores.iter().enumerate() {
+        if s > 0.0 && best.is_none_or(|b| s > scores[b]) {
+            best = Some(i);
+        }
+    }
+    best
+}
+
+/// Maps a person from model-input pixels to source pixels: undo the letterbox (into the virtual
+/// view's pixels when warped, clipped to that view), then apply H⁻¹; boxes become the axis-aligned
+/// box of the four mapped corners.
+fn to_source(p: &Person, geom: &LetterboxGeometry, view: Option<&Homography>) -> Person {
+    // The virtual view has the source image's size, so that size clips both.
+    let (vw, vh) = (geom.src_width as f32, geom.src_height as f32);
+    let (w, h) = (vw, vh);
+    let unbox = |x: f32, y: f32| {
+        let (x, y) = geom.input_to_source(x, y);
+        clip_point(x, y, vw, vh)
+    };
+    let inv = view.map(|hm| hm.inverse());
+    let back = |(x, y): (f32, f32)| -> Option<(f32, f32)> {
+        match &inv {
+            None => Some((x, y)),
+            Some(hi) => hi.apply(&Point2::new(f64::from(x), f64::from(y))).map(|q| (q.x as f32, q.y as f32)),
+        }
+    };
+    let (x1, y1) = unbox(p.bbox.x1, p.bbox.y1);
+    let (x2, y2) = unbox(p.bbox.x2, p.bbox.y2);
+    let corners = [(x1, y1), (x2, y1), (x1, y2), (x2, y2)];
+    let mapped: Vec<(f32, f32)> = corners.iter().filter_map(|&c| back(c)).collect();
+    let bbox = if mapped.len() == 4 {
+        let (mut bx1, mut by1, mut bx2, mut by2) = (f32::MAX, f32::MAX, f32::MIN, f32::MIN);
+        for (x, y) in mapped {
+            bx1 = bx1.min(x);
+            by1 = by1.min(y);
+            bx2 = bx2.max(x);
+            by2 = by2.max(y);
+        }
+        let (bx1, by1) = clip_point(bx1, by1, w, h);
+        let (bx2, by2) = clip_point(bx2, by2, w, h);
+        BoxXyxy { x1: bx1, y1: by1, x2: bx2, y2: by2 }
+    } else {
+        BoxXyxy::default()
+    };
+    let mut keypoints = [Keypoint::default(); omobot_core::NUM_KEYPOINTS];
+    for (out, kp) in keypoints.iter_mut().zip(&p.keypoints) {
+        if let Some((x, y)) = back(unbox(kp.x, kp.y)) {
+            let (x, y) = clip_point(x, y, w, h);
+            *out = Keypoint { x, y, score: kp.score };
+        }
+    }
+    Person { bbox, score: p.score, keypoints }
+}

@@ -1,0 +1,289 @@
+//! The Omobot paper's learned fall classifier: a 34-20-20-2 multilayer perceptron on the 17
+//! keypoints, with its input normalisation and JSON weights file.
+//!
+//! # Inputs
+//! For a person with box centre (c_x, c_y) and box size s = max(width, height) (1 px at least), each
+//! keypoint k becomes ((x_k − c_x)/s, (y_k − c_y)/s): the features do not depend on the image size
+//! or on where the person stands, while the box's aspect survives in the keypoints' spread.
+//! A keypoint whose score is below `keypoint_score_threshold` (the rules classifier's threshold,
+//! 0.5) is treated as missing, exactly as the rules do not use it: its two features are set to 0
+//! (the box centre). The 34 values are then standardised with the training set's per-feature mean
+//! and standard deviation stored in the weights file.
+//!
+//! # Network
+//! Two hidden layers of 20 ReLU units and a 2-way softmax (index 0 not fallen, 1 fallen). Persons
+//! whose detection score is below `verdict_score_threshold` get [`Verdict::NotJudged`], as with
+//! [`crate::FallRules`].
+
+use std::path::Path;
+
+use omobot_core::{NUM_KEYPOINTS, Person};
+use serde::{Deserialize, Serialize};
+
+use crate::error::VisionError;
+use crate::fall::{FallClassifier, Verdict};
+
+/// Number of input features: (x, y) of the 17 keypoints.
+pub const MLP_INPUTS: usize = 2 * NUM_KEYPOINTS;
+/// The paper's layer sizes.
+pub const MLP_ARCHITECTURE: [usize; 4] = [MLP_INPUTS, 20, 20, 2];
+/// The `format` tag of weights files this version reads and writes.
+pub const MLP_FORMAT: &str = "omobot-fall-mlp/1";
+
+/// The committed `models/fall-mlp.json`, compiled in: what an installed binary uses when no weights
+/// file is found on disk.
+pub const EMBEDDED_MLP_JSON: &str = include_str!("../../models/fall-mlp.json");
+
+/// One fully connected layer: `out = weights · in + bias`, `weights` is `outputs × inputs`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct DenseLayer {
+    /// Row `o` holds the weights of output `o`.
+    pub weights: Vec<Vec<f32>>,
+    /// One bias per output.
+    pub bias: Vec<f32>,
+}
+
+impl DenseLayer {
+    fn apply(&self, input: &[f32], relu: bool) -> Vec<f32> {
+        self.weights
+            .iter()
+            .zip(&self.bias)
+            .map(|(row, b)| {
+                let z = row.iter().zip(input).map(|(w, x)| w * x).sum::<f32>() + b;
+                if relu { z.max(0.0) } else { z }
+            })
+            .collect()
+    }
+}
+
+/// The trained classifier: normalisation, layers and a free-form record of how it was trained.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FallMlp {
+    /// Always [`MLP_FORMAT`].
+    pub format: String,
+    /// Minimum keypoint score for a keypoint to be used (others are set to the box centre).
+    pub keypoint_score_threshold: f32,
+    /// Minimum person score for a verdict.
+    pub verdict_score_threshold: f32,
+    /// Per-feature mean of the training features (after box normalisation).
+    pub feature_mean: Vec<f32>,
+    /// Per-feature standard deviation of the training features (after box normalisation).
+    pub feature_std: Vec<f32>,
+    /// The three layers: 34→20, 20→20, 20→2.
+    pub layers: Vec<DenseLayer>,
+    /// How the weights were made (data, split, seed, metrics); not used for inference.
+    #[serde(default)]
+    pub training: serde_json::Value,
+}
+
+/// The box-normalised features of a person, before standardisation (see the module docs).
+///
+/// ```
+/// use omobot_core::{BoxXyxy, Keypoint, Person};
+/// use omobot_vision::box_normalised_features;
+/// let mut kp = [Keypoint { x: 0.0, y: 0.0, score: 0.1 }; 17];
+/// kp[0] = Keypoint { x: 150.0, y: 100.0, score: 0.9 };
+/// let p = Person { bbox: BoxXyxy { x1: 100.0, y1: 100.0, x2: 200.0, y2: 300.0 }, score: 0.9, keypoints: kp };
+/// let f = box_normalised_features(&p, 0.5);
+/// assert_eq!(f.len(), 34);
+/// assert!((f[0] - 0.0).abs() < 1e-6 && (f[1] + 0.5).abs() < 1e-6); // nose at the top centre
+/// assert_eq!(f[2], 0.0); // a low-score keypoint is the box centre
+/// ```
+pub fn box_normalised_features(person: &Person, keypoint_score_threshold: f32) -> [f32; MLP_INPUTS] {
+    let b = person.bbox;
+    let (cx, cy) = (0.5 * (b.x1 + b.x2), 0.5 * (b.y1 + b.y2));
+    let s = b.width().max(b.height()).max(1.0);
+    let mut out = [0.0f32; MLP_INPUTS];
+    for (i, k) in person.keypoints.iter().enumerate() {
+        let usable = k.score >= keypoint_score_threshold && k.x.is_finite() && k.y.is_finite();
+        if usable {
+            out[2 * i] = (k.x - cx) / s;
+            out[2 * i + 1] = (k.y - cy) / s;
+        }
+    }
+    out
+}
+
+fn softmax2(logits: &[f32]) -> [f32; 2] {
+    let m = logits[0].max(logits[1]);
+    let e0 = (logits[0] - m).exp();
+    let e1 = (logits[1] - m).exp();
+    [e0 / (e0 + e1), e1 / (e0 + e1)]
+}
+
+impl FallMlp {
+    /// Checks the format tag, the shapes against [`MLP_ARCHITECTURE`] and that every number is finite.
+    pub fn validate(&self) -> Result<(), VisionError> {
+        let bad = |m: String| Err(VisionError::InvalidClassifier(m));
+        if self.format != MLP_FORMAT {
+            return bad(format!("format is `{}`, expected `{MLP_FORMAT}`", self.format));
+        }
+        if self.feature_mean.len() != MLP_INPUTS || self.feature_std.len() != MLP_INPUTS {
+            return bad(format!("feature_mean and feature_std must have {MLP_INPUTS} values"));
+        }
+        if self.feature_std.iter().any(|s| !(s.is_finite() && *s > 0.0)) || self.feature_mean.iter().any(|m| !m.is_finite()) {
+            return bad("feature_mean must be finite and feature_std finite and positive".into());
+        }
+        if self.layers.len() != MLP_ARCHITECTURE.len() - 1 {
+            return bad(format!("{} layers, expected {}", self.layers.len(), MLP_ARCHITECTURE.len() - 1));
+        }
+        for (i, layer) in self.layers.iter().enumerate() {
+            let (n_in, n_out) = (MLP_ARCHITECTURE[i], MLP_ARCHITECTURE[i + 1]);
+            if layer.weights.len() != n_out || layer.bias.len() != n_out || layer.weights.iter().any(|r| r.len() != n_in) {
+                return bad(format!("layer {i} must be {n_out}×{n_in} with {n_out} biases"));
+            }
+            if layer.weights.iter().flatten().chain(&layer.bias).any(|v| !v.is_finite()) {
+                return bad(format!("layer {i} has a non-finite weight"));
+            }
+        }
+        for t in [self.keypoint_score_threshold, self.verdict_score_threshold] {
+            if !(0.0..=1.0).contains(&t) {
+                return bad(format!("threshold {t} is not in [0, 1]"));
+            }
+        }
+        Ok(())
+    }
+
+    /// Parses and validates a weights file's text.
+    pub fn from_json(text: &str) -> Result<Self, VisionError> {
+        let mlp: Self = serde_json::from_str(text)?;
+        mlp.validate()?;
+        Ok(mlp)
+    }
+
+    /// Reads and validates a weights file.
+    pub fn load(path: &Path) -> Result<Self, VisionError> {
+        let text = std::fs::read_to_string(path).map_err(|source| VisionError::ClassifierFile { path: path.to_path_buf(), source })?;
+        Self::from_json(&text)
+    }
+
+    /// Writes the weights file (pretty JSON).
+    pub fn save(&self, path: &Path) -> Result<(), VisionError> {
+        let text = serde_json::to_string_pretty(self)?;
+        std::fs::write(path, text + "\n").map_err(|source| VisionError::ClassifierFile { path: path.to_path_buf(), source })
+    }
+
+    /// Standardises box-normalised features with the training set's mean and deviation.
+    pub fn standardise(&self, mut features: [f32; MLP_INPUTS]) -> [f32; MLP_INPUTS] {
+        for ((v, m), s) in features.iter_mut().zip(&self.feature_mean).zip(&self.feature_std) {
+            *v = (*v - m) / s;
+        }
+        features
+    }
+
+    /// The standardised network input for a person.
+    pub fn features(&self, person: &Person) -> [f32; MLP_INPUTS] {
+        self.standardise(box_normalised_features(person, self.keypoint_score_threshold))
+    }
+
+    /// Class probabilities `[not fallen, fallen]` for a standardised input.
+    pub fn probabilities(&self, features: &[f32]) -> [f32; 2] {
+        let mut a = features.to_vec();
+        let last = self.layers.len().saturating_sub(1);
+        for (i, layer) in self.layers.iter().enumerate() {
+            a = layer.apply(&a, i < last);
+        }
+        if a.len() == 2 { softmax2(&a) } else { [1.0, 0.0] }
+    }
+
+    /// The probability that a person has fallen (whatever its detection score).
+    pub fn fall_probability(&self, person: &Person) -> f32 {
+        self.probabilities(&self.features(person))[1]
+    }
+}
+
+impl FallClassifier for FallMlp {
+    fn classify(&self, person: &Person) -> Verdict {
+        if person.score.is_nan() || person.score < self.verdict_score_threshold {
+            return Verdict::NotJudged;
+        }
+        if self.fall_probability(person) > 0.5 { Verdict::Fallen } else { Verdict::NotFallen }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use omobot_core::{BoxXyxy, Keypoint};
+
+    fn tiny() -> FallMlp {
+        // Output "fallen" logit = feature 0 (standardised), everything else zero: a hand-built net.
+        let mut l1 = DenseLayer { weights: vec![vec![0.0; 34]; 20], bias: vec![0.0; 20] };
+        l1.weights[0][0] = 1.0;
+        let mut l2 = DenseLayer { weights: vec![vec![0.0; 20]; 20], bias: vec![0.0; 20] };
+        l2.weights[0][0] = 1.0;
+        let mut l3 = DenseLayer { weights: vec![vec![0.0; 20]; 2], bias: vec![0.0; 2] };
+        l3.weights[1][0] = 10.0;
+        l3.bias[1] = -1.0;
+        FallMlp {
+            format: MLP_FORMAT.into(),
+            keypoint_score_threshold: 0.5,
+            verdict_score_threshold: 0.5,
+            feature_mean: vec![0.0; 34],
+            feature_std: vec![1.0; 34],
+            layers: vec![l1, l2, l3],
+            training: serde_json::Value::Null,
+        }
+    }
+
+    fn person(nose_x: f32, score: f32) -> Person {
+        let mut kp = [Keypoint::default(); 17];
+        kp[0] = Keypoint { x: nose_x, y: 50.0, score: 0.9 };
+        Person { bbox: BoxXyxy { x1: 0.0, y1: 0.0, x2: 100.0, y2: 100.0 }, score, keypoints: kp }
+    }
+
+    #[test]
+    fn forward_pass_matches_hand_computation() {
+        let m = tiny();
+        // nose at x = 100 → feature (100 − 50)/100 = 0.5 → logits [0, 10·0.5 − 1 = 4].
+        let p = m.fall_probability(&person(100.0, 0.9));
+        let expected = 1.0 / (1.0 + (-4.0f32).exp());
+        assert!((p - expected).abs() < 1e-6);
+        assert_eq!(m.classify(&person(100.0, 0.9)), Verdict::Fallen);
+        assert_eq!(m.classify(&person(0.0, 0.9)), Verdict::NotFallen);
+        assert_eq!(m.classify(&person(100.0, 0.3)), Verdict::NotJudged);
+        assert_eq!(m.classify(&person(100.0, f32::NAN)), Verdict::NotJudged);
+    }
+
+    #[test]
+    fn json_round_trip_and_validation() {
+        let m = tiny();
+        let text = serde_json::to_string(&m).unwrap();
+        assert_eq!(FallMlp::from_json(&text).unwrap(), m);
+        let mut bad = m.clone();
+        bad.layers[1].weights.pop();
+        assert!(matches!(bad.validate(), Err(VisionError::InvalidClassifier(_))));
+        let mut nan = m.clone();
+        nan.feature_std[3] = 0.0;
+        assert!(nan.validate().is_err());
+        assert!(FallMlp::from_json("{\"format\": 3}").is_err());
+        assert!(FallMlp::from_json("not json").is_err());
+    }
+
+    proptest::proptest! {
+        #[test]
+        fn weights_parser_never_panics(s in "\\PC{0,300}") {
+            let _ = FallMlp::from_json(&s);
+        }
+
+        #[test]
+        fn classify_never_panics_on_odd_persons(x in proptest::num::f32::ANY, score in proptest::num::f32::ANY) {
+            let mut p = person(x, score);
+            p.bbox.x2 = x;
+            let _ = tiny().classify(&p);
+        }
+    }
+
+    #[test]
+    fn features_ignore_position_and_scale() {
+        let mut a = person(80.0, 0.9);
+        let f1 = box_normalised_features(&a, 0.5);
+        // Move and double the person: same features.
+        a.bbox = BoxXyxy { x1: 300.0, y1: 100.0, x2: 500.0, y2: 300.0 };
+        a.keypoints[0] = Keypoint { x: 300.0 + 160.0, y: 200.0, score: 0.9 };
+        let f2 = box_normalised_features(&a, 0.5);
+        for (x, y) in f1.iter().zip(&f2) {
+            assert!((x - y).abs() < 1e-6);
+        }
+    }
+}

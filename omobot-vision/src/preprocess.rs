@@ -1,0 +1,313 @@
+//! Model input preparation: the Ultralytics letterbox, optionally fused with a viewpoint homography,
+//! written straight into the model's normalised CHW input tensor in one pass.
+
+use image::RgbImage;
+use nalgebra::{Point2, Vector3};
+use omobot_core::Homography;
+
+/// Ultralytics' letterbox padding value (grey 114 of 255).
+pub const PAD_VALUE: u8 = 114;
+
+/// Where an image of `src_width`×`src_height` lands inside a model input of `input_width`×`input_height`,
+/// computed exactly as Ultralytics' `LetterBox` (`auto=False`, `scaleup=True`, centred).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LetterboxGeometry {
+    /// Source image width, pixels.
+    pub src_width: u32,
+    /// Source image height, pixels.
+    pub src_height: u32,
+    /// Model input width, pixels.
+    pub input_width: u32,
+    /// Model input height, pixels.
+    pub input_height: u32,
+    /// Width of the resized image inside the input.
+    pub resized_width: u32,
+    /// Height of the resized image inside the input.
+    pub resized_height: u32,
+    /// Left padding, pixels.
+    pub pad_left: u32,
+    /// Top padding, pixels.
+    pub pad_top: u32,
+    /// The scale factor `r = min(input_h / src_h, input_w / src_w)`.
+    pub gain: f64,
+}
+
+impl LetterboxGeometry {
+    /// The letterbox of a source image into a model input.
+    ///
+    /// ```
+    /// use omobot_vision::LetterboxGeometry;
+    /// // bus.jpg, 810×1080 into 640×640: scaled by 0.5926 to 480×640, 80 px each side.
+    /// let g = LetterboxGeometry::new(810, 1080, 640, 640);
+    /// assert_eq!((g.resized_width, g.resized_height, g.pad_left, g.pad_top), (480, 640, 80, 0));
+    /// ```
+    pub fn new(src_width: u32, src_height: u32, input_width: u32, input_height: u32) -> Self {
+        let (sw, sh) = (f64::from(src_width.max(1)), f64::from(src_height.max(1)));
+        let (iw, ih) = (f64::from(input_width), f64::from(input_height));
+        let gain = (ih / sh).min(iw / sw);
+        let resized_width = ((sw * gain).round() as u32).clamp(1, input_width.max(1));
+        let resized_height = ((sh * gain).round() as u32).clamp(1, input_height.max(1));
+        let dw = (iw - f64::from(resized_width)) / 2.0;
+        let dh = (ih - f64::from(resized_height)) / 2.0;
+        let pad_left = (dw - 0.1).round().max(0.0) as u32;
+        let pad_top = (dh - 0.1).round().max(0.0) as u32;
+        Self { src_width, src_height, input_width, input_height, resized_width, resized_height, pad_left, pad_top, gain }
+    }
+
+    /// Maps a point of the model input back into source-image pixels, as Ultralytics' `scale_boxes`
+    /// (subtract the padding, divide by the gain; not clipped).
+    pub fn input_to_source(&self, x: f32, y: f32) -> (f32, f32) {
+        let g = self.gain as f32;
+        ((x - self.pad_left as f32) / g, (y - self.pad_top as f32) / g)
+    }
+}
+
+#[inline]
+fn sample_clamped(src: &RgbImage, x: f32, y: f32) -> [f32; 3] {
+    let (w, h) = (src.width() as i64, src.height() as i64);
+    let x = x.clamp(0.0, (w - 1) as f32);
+    let y = y.clamp(0.0, (h - 1) as f32);
+    let x0 = x.floor() as i64;
+    let y0 = y.floor() as i64;
+    let x1 = (x0 + 1).min(w - 1);
+    let y1 = (y0 + 1).min(h - 1);
+    let fx = x - x0 as f32;
+    let fy = y - y0 as f32;
+    let raw = src.as_raw();
+    let idx = |xx: i64, yy: i64| ((yy * w + xx) * 3) as usize;
+    let (a, b, c, d) = (idx(x0, y0), idx(x1, y0), idx(x0, y1), idx(x1, y1));
+    let mut out = [0.0f32; 3];
+    for (ch, o) in out.iter_mut().enumerate() {
+        let top = f32::from(raw[a + ch]) * (1.0 - fx) + f32::from(raw[b + ch]) * fx;
+        let bottom = f32::from(raw[c + ch]) * (1.0 - fx) + f32::from(raw[d + ch]) * fx;
+        *o = top * (1.0 - fy) + bottom * fy;
+    }
+    out
+}
+
+#[inline]
+fn sample_bordered(src: &RgbImage, x: f32, y: f32) -> [f32; 3] {
+    let (w, h) = (src.width() as i64, src.height() as i64);
+    let x0 = x.floor() as i64;
+    let y0 = y.floor() as i64;
+    if x0 >= 0 && y0 >= 0 && x0 + 1 < w && y0 + 1 < h {
+        return sample_clamped(src, x, y);
+    }
+    let fx = x - x0 as f32;
+    let fy = y - y0 as f32;
+    let pad = f32::from(PAD_VALUE);
+    let raw = src.as_raw();
+    let px = |xx: i64, yy: i64, ch: usize| -> f32 {
+        if xx >= 0 && yy >= 0 && xx < w && yy < h { f32::from(raw[((yy * w + xx) * 3) as usize + ch]) } else { pad }
+    };
+    let mut out = [0.0f32; 3];
+    for (ch, o) in out.iter_mut().enumerate() {
+        let top = px(x0, y0, ch) * (1.0 - fx) + px(x0 + 1, y0, ch) * fx;
+        let bottom = px(x0, y0 + 1, ch) * (1.0 - fx) + px(x0 + 1, y0 + 1, ch) * fx;
+        *o = top * (1.0 - fy) + bottom * fy;
+    }
+    out
+}
+
+/// Fills one image's slot of a model input tensor (`3 × input_height × input_width`, CHW, RGB,
+/// values in 0..1) in a single pass.
+///
+/// Without `view` this is Ultralytics' letterbox (bilinear resize with pixel-centre alignment, as
+/// OpenCV's `INTER_LINEAR`, then pad 114). With `view` (source pixels → virtual-view pixels, the
+/// virtual image being `geometry.src_width × src_height`), each input pixel is mapped back through
+/// the letterbox and then through H⁻¹ into the source image and sampled bilinearly: the warp and
+/// the letterbox are one resampling, with no intermediate image. Pixels that fall outside the
+/// source are padding.
+///
+/// `out` must hold exactly `3 · input_width · input_height` values.
+pub fn fill_input(src: &RgbImage, view: Option<&Homography>, geometry: &LetterboxGeometry, out: &mut [f32]) {
+    let (iw, ih) = (geometry.input_width as usize, geometry.input_height as usize);
+    let plane = iw * ih;
+    if out.len() != 3 * plane || src.width() == 0 || src.height() == 0 {
+        return;
+    }
+    let pad = f32::from(PAD_VALUE) / 255.0;
+    out.fill(pad);
+    let inv = view.map(|h| *h.inverse().matrix());
+    let sx = f64::from(geometry.src_width) / f64::from(geometry.resized_width);
+    let sy = f64::from(geometry.src_height) / f64::from(geometry.resized_height);
+    let (r, rest) = out.split_at_mut(plane);
+    let (g, b) = rest.split_at_mut(plane);
+    let x_start = geometry.pad_left as usize;
+    let x_end = (x_start + geometry.resized_width as usize).min(iw);
+    let y_start = geometry.pad_top as usize;
+    let y_end = (y_start + geometry.resized_height as usize).min(ih);
+    let Some(inv) = inv else {
+        fill_resized(src, geometry, sx, sy, [r, g, b]);
+        return;
+    };
+    for y in y_start..y_end {
+        let vy = ((y - y_start) as f64 + 0.5) * sy - 0.5;
+        let row = y * iw;
+        for x in x_start..x_end {
+            let vx = ((x - x_start) as f64 + 0.5) * sx - 0.5;
+            let p = inv * Vector3::new(vx, vy, 1.0);
+            if p.z.abs() < 1e-12 {
+                continue;
+            }
+            let q = Point2::new(p.x / p.z, p.y / p.z);
+            if !(q.x.is_finite() && q.y.is_finite())
+                || q.x < -1.0
+                || q.y < -1.0
+                || q.x > f64::from(src.width())
+                || q.y > f64::from(src.height())
+            {
+                continue;
+            }
+            let rgb = sample_bordered(src, q.x as f32, q.y as f32);
+            r[row + x] = rgb[0] / 255.0;
+            g[row + x] = rgb[1] / 255.0;
+            b[row + x] = rgb[2] / 255.0;
+        }
+    }
+}
+
+/// The image as the virtual camera of `view` (source pixels → virtual pixels) sees it, at the
+/// source's size: each output pixel is mapped through H⁻¹ into the source and sampled bilinearly;
+/// pixels that fall outside the source are padding ([`PAD_VALUE`]). The same resampling as
+/// [`fill_input`] without the letterbox, for looking at a view rather than feeding a model.
+pub fn warp_image(src: &RgbImage, view: &Homography) -> RgbImage {
+    let (w, h) = src.dimensions();
+    let inv = *view.inverse().matrix();
+    let mut out = RgbImage::from_pixel(w, h, image::Rgb([PAD_VALUE; 3]));
+    if w == 0 || h == 0 {
+        return out;
+    }
+    for (x, y, px) in out.enumerate_pixels_mut() {
+        let p = inv * Vector3::new(f64::from(x), f64::from(y), 1.0);
+        if p.z.abs() < 1e-12 {
+            continue;
+        }
+        let (qx, qy) = (p.x / p.z, p.y / p.z);
+        if !(qx.is_finite() && qy.is_finite()) || qx < -1.0 || qy < -1.0 || qx > f64::from(w) || qy > f64::from(h) {
+            continue;
+        }
+        let rgb = sample_bordered(src, qx as f32, qy as f32);
+        *px = image::Rgb(rgb.map(|v| v.round().clamp(0.0, 255.0) as u8));
+    }
+    out
+}
+
+/// Bilinear taps along one axis: for each output index, the two source indices (clamped, as
+/// OpenCV's replicated border) and the weight of the second.
+fn taps(count: usize, scale: f64, src_len: u32) -> Vec<(usize, usize, f32)> {
+    let last = src_len.saturating_sub(1) as usize;
+    (0..count)
+        .map(|i| {
+            let v = ((i as f64 + 0.5) * scale - 0.5).clamp(0.0, last as f64);
+            let i0 = (v.floor() as usize).min(last);
+            let i1 = (i0 + 1).min(last);
+            (i0, i1, (v - i0 as f64) as f32)
+        })
+        .collect()
+}
+
+/// The plain letterbox: separable bilinear resize with precomputed taps, straight into the planes.
+fn fill_resized(src: &RgbImage, geometry: &LetterboxGeometry, sx: f64, sy: f64, planes: [&mut [f32]; 3]) {
+    let iw = geometry.input_width as usize;
+    let (x_start, y_start) = (geometry.pad_left as usize, geometry.pad_top as usize);
+    let ih = geometry.input_height as usize;
+    // The letterbox never overflows the input; the bounds keep a malformed geometry from panicking.
+    let cols = taps((geometry.resized_width as usize).min(iw.saturating_sub(x_start)), sx, src.width());
+    let rows = taps((geometry.resized_height as usize).min(ih.saturating_sub(y_start)), sy, src.height());
+    let raw = src.as_raw();
+    let stride = src.width() as usize * 3;
+    let [r, g, b] = planes;
+    let scale = 1.0 / 255.0;
+    for (j, &(y0, y1, fy)) in rows.iter().enumerate() {
+        let row0 = &raw[y0 * stride..(y0 + 1) * stride];
+        let row1 = &raw[y1 * stride..(y1 + 1) * stride];
+        let out = (y_start + j) * iw + x_start;
+        let (ro, go, bo) = (&mut r[out..out + cols.len()], &mut g[out..out + cols.len()], &mut b[out..out + cols.len()]);
+        for (i, &(x0, x1, fx)) in cols.iter().enumerate() {
+            let (a, c) = (x0 * 3, x1 * 3);
+            let mut px = [0.0f32; 3];
+            for (ch, p) in px.iter_mut().enumerate() {
+                let top = f32::from(row0[a + ch]) + fx * (f32::from(row0[c + ch]) - f32::from(row0[a + ch]));
+                let bottom = f32::from(row1[a + ch]) + fx * (f32::from(row1[c + ch]) - f32::from(row1[a + ch]));
+                *p = (top + fy * (bottom - top)) * scale;
+            }
+            ro[i] = px[0];
+            go[i] = px[1];
+            bo[i] = px[2];
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn warping_by_the_identity_keeps_the_image_and_a_shift_moves_it() {
+        let mut src = RgbImage::new(8, 6);
+        for (x, y, p) in src.enumerate_pixels_mut() {
+            *p = image::Rgb([(x * 30) as u8, (y * 40) as u8, 7]);
+        }
+        assert_eq!(warp_image(&src, &Homography::identity()), src);
+        let shift = Homography::new(nalgebra::Matrix3::new(1.0, 0.0, 2.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0)).unwrap();
+        let moved = warp_image(&src, &shift);
+        assert_eq!(moved.get_pixel(5, 3), src.get_pixel(3, 3));
+        assert_eq!(moved.get_pixel(0, 3).0, [PAD_VALUE; 3]);
+    }
+    use approx::assert_relative_eq;
+    use nalgebra::Matrix3;
+
+    #[test]
+    fn geometry_matches_ultralytics() {
+        // zidane.jpg 1280×720 → 640×360, padded 140 top and bottom.
+        let g = LetterboxGeometry::new(1280, 720, 640, 640);
+        assert_eq!((g.resized_width, g.resized_height, g.pad_left, g.pad_top), (640, 360, 0, 140));
+        let (x, y) = g.input_to_source(320.0, 140.0);
+        assert_relative_eq!(x, 640.0);
+        assert_relative_eq!(y, 0.0);
+        // Odd padding: 1000×999 → 640×639, 0 top (round(0.5 - 0.1) = 0).
+        let g = LetterboxGeometry::new(1000, 999, 640, 640);
+        assert_eq!((g.resized_height, g.pad_top), (639, 0));
+    }
+
+    #[test]
+    fn letterbox_pads_and_scales() {
+        let src = RgbImage::from_pixel(4, 2, image::Rgb([255, 0, 0]));
+        let g = LetterboxGeometry::new(4, 2, 8, 8);
+        let mut out = vec![0.0; 3 * 64];
+        fill_input(&src, None, &g, &mut out);
+        // Rows 0,1 and 6,7 are padding, rows 2..6 are red.
+        assert_relative_eq!(out[0], 114.0 / 255.0);
+        assert_relative_eq!(out[3 * 8], 1.0);
+        assert_relative_eq!(out[64 + 3 * 8], 0.0);
+        assert_relative_eq!(out[7 * 8], 114.0 / 255.0);
+    }
+
+    #[test]
+    fn identity_view_equals_plain_letterbox_inside_the_image() {
+        let src = RgbImage::from_fn(40, 30, |x, y| image::Rgb([(x * 6) as u8, (y * 8) as u8, ((x + y) * 3) as u8]));
+        let g = LetterboxGeometry::new(40, 30, 32, 32);
+        let mut plain = vec![0.0; 3 * 32 * 32];
+        let mut warped = plain.clone();
+        fill_input(&src, None, &g, &mut plain);
+        fill_input(&src, Some(&Homography::identity()), &g, &mut warped);
+        for (a, b) in plain.iter().zip(&warped) {
+            assert!((a - b).abs() < 1e-5);
+        }
+    }
+
+    #[test]
+    fn shift_view_moves_content() {
+        // A homography that moves content 10 px right: input pixel at x shows source x − 10.
+        let src = RgbImage::from_fn(64, 64, |x, _| image::Rgb([if x < 32 { 0 } else { 255 }, 0, 0]));
+        let h = Homography::new(Matrix3::new(1.0, 0.0, 10.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0)).unwrap();
+        let g = LetterboxGeometry::new(64, 64, 64, 64);
+        let mut out = vec![0.0; 3 * 64 * 64];
+        fill_input(&src, Some(&h), &g, &mut out);
+        let row = 20 * 64;
+        assert_relative_eq!(out[row + 40], 0.0);
+        assert_relative_eq!(out[row + 43], 1.0);
+        assert_relative_eq!(out[row + 2], 114.0 / 255.0);
+    }
+}
