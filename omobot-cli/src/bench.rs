@@ -2,8 +2,10 @@
 //! inference in the same run, the K-view search (exhaustive vs ranked) against one view, and how
 //! often the cheap ranking picks the same view as the exhaustive search on a folder of images.
 //!
-//! Runs alternate between the measured variant and its baseline so that machine noise hits both;
-//! medians are reported.
+//! The pipeline and the view searches are timed through `omobot_vision::FallDetector` (what
+//! `omobot detect` and the patrol run, classifier included); the stages below it through the
+//! detector's own estimator. Runs alternate between the measured variant and its baseline so that
+//! machine noise hits both; medians are reported.
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -11,8 +13,7 @@ use std::time::{Duration, Instant};
 
 use anyhow::Context;
 use clap::Args;
-use omobot_core::{ViewSample, ViewpointConfig, sample_views_for_image};
-use omobot_vision::{BackendChoice, DetectConfig, FallClassifier, FallRules, PoseEstimator, Verdict, ViewSearch, load_rgb};
+use omobot_vision::{BackendChoice, FallDetector, HumanView, ViewPolicy, ViewSearch, load_rgb};
 
 #[derive(Args)]
 pub struct BenchArgs {
@@ -54,43 +55,44 @@ fn ms(d: Duration) -> f64 {
     d.as_secs_f64() * 1e3
 }
 
-fn views_for(w: u32, h: u32, args: &BenchArgs) -> anyhow::Result<Vec<ViewSample>> {
-    Ok(sample_views_for_image(None, w, h, &ViewpointConfig::default(), args.range_m[0], args.range_m[1], args.samples)?)
+/// A detector of `model` with `policy` (rules classifier).
+fn detector(model: &std::path::Path, args: &BenchArgs, policy: ViewPolicy) -> anyhow::Result<FallDetector> {
+    Ok(FallDetector::builder().model(model).backend(args.backend).view(policy).build()?)
 }
 
 pub fn run(args: BenchArgs) -> anyhow::Result<ExitCode> {
-    if args.samples == 0 || args.samples > omobot_vision::MAX_VIEWS {
-        anyhow::bail!("--samples must be in 1..={}", omobot_vision::MAX_VIEWS);
-    }
     let model = omobot_vision::locate_model(args.model.as_deref())?;
-    let mut est = PoseEstimator::load(&model, args.backend, DetectConfig::default())?;
+    let human = |search| -> anyhow::Result<ViewPolicy> {
+        let view = HumanView { samples: args.samples, range_m: (args.range_m[0], args.range_m[1]), search, ..HumanView::default() };
+        view.validate()?;
+        Ok(ViewPolicy::Human(view))
+    };
+    let mut one = detector(&model, &args, ViewPolicy::Robot)?;
+    let mut exhaustive = detector(&model, &args, human(ViewSearch::Exhaustive)?)?;
+    let mut ranked = detector(&model, &args, human(ViewSearch::Ranked { rank_input_size: args.rank_size })?)?;
     let n = args.iterations.max(1);
-    println!("model {} on {} ({} iterations, medians)", model.display(), est.backend_name(), n);
+    println!("model {} on {} ({} iterations, medians)", model.display(), one.backend_name(), n);
 
     let t = Instant::now();
     let img = load_rgb(&args.image).with_context(|| format!("bench image {}", args.image.display()))?;
     let decode_image = t.elapsed();
-    let (w, h) = est.input_size();
-    let views = views_for(img.width(), img.height(), &args)?;
+    let views = exhaustive.views_for(&img, None)?;
     let homs: Vec<_> = views.iter().map(|v| Some(&v.homography)).collect();
 
     // Warm-up: first runs allocate and (tract) optimise plans.
-    est.detect(&img)?;
-    est.detect_views(&img, &views, ViewSearch::Exhaustive)?;
-    est.detect_views(&img, &views, ViewSearch::Ranked { rank_input_size: args.rank_size })?;
+    one.detect(&img, None)?;
+    exhaustive.detect(&img, None)?;
+    ranked.detect(&img, None)?;
 
-    let (batch1, geom1) = est.prepare(&img, &[None], w, h);
+    let (w, h) = one.estimator_mut().input_size();
+    let (batch1, geom1) = one.estimator_mut().prepare(&img, &[None], w, h);
     let (mut pre, mut warp, mut infer, mut post, mut bare, mut whole) = (vec![], vec![], vec![], vec![], vec![], vec![]);
     let (mut k_exh, mut k_rank) = (vec![], vec![]);
     for _ in 0..n {
+        let est = one.estimator_mut();
         let t = Instant::now();
         let _ = est.infer(batch1.view())?;
         bare.push(t.elapsed());
-
-        let t = Instant::now();
-        let persons = est.detect(&img)?;
-        whole.push(t.elapsed());
-        std::hint::black_box(persons);
 
         let t = Instant::now();
         let (b, _) = est.prepare(&img, &[None], w, h);
@@ -106,10 +108,13 @@ pub fn run(args: BenchArgs) -> anyhow::Result<ExitCode> {
         post.push(t.elapsed());
 
         let t = Instant::now();
-        est.detect_views(&img, &views, ViewSearch::Exhaustive)?;
+        std::hint::black_box(one.detect(&img, None)?);
+        whole.push(t.elapsed());
+        let t = Instant::now();
+        std::hint::black_box(exhaustive.detect(&img, None)?);
         k_exh.push(t.elapsed());
         let t = Instant::now();
-        est.detect_views(&img, &views, ViewSearch::Ranked { rank_input_size: args.rank_size })?;
+        std::hint::black_box(ranked.detect(&img, None)?);
         k_rank.push(t.elapsed());
     }
     let (bare, whole) = (median(bare), median(whole));
@@ -137,8 +142,6 @@ pub fn run(args: BenchArgs) -> anyhow::Result<ExitCode> {
             files.truncate(args.limit);
         }
         let bar = crate::progress::progress_bar(files.len(), "agreement");
-        let rules = FallRules::default();
-        let fallen = |persons: &[omobot_core::Person]| persons.iter().any(|p| rules.classify(p) == Verdict::Fallen);
         let (mut same, mut near, mut compared, mut verdict_same, mut no_person, mut failed) =
             (0usize, 0usize, 0usize, 0usize, 0usize, 0usize);
         let mut score_ratio_sum = 0.0f64;
@@ -148,20 +151,19 @@ pub fn run(args: BenchArgs) -> anyhow::Result<ExitCode> {
                 failed += 1;
                 continue;
             };
-            let v = views_for(im.width(), im.height(), &args)?;
-            let full = est.detect_views(&im, &v, ViewSearch::Exhaustive)?;
-            let ranked = est.detect_views(&im, &v, ViewSearch::Ranked { rank_input_size: args.rank_size })?;
-            let Some(a) = full.chosen else {
+            let full = exhaustive.detect(&im, None)?;
+            let cheap = ranked.detect(&im, None)?;
+            let Some(a) = full.view else {
                 no_person += 1;
                 continue;
             };
             compared += 1;
-            if let Some(b) = ranked.chosen {
+            if let Some(b) = cheap.view {
                 same += usize::from(a.index == b.index);
                 near += usize::from(a.index.abs_diff(b.index) <= 1);
                 score_ratio_sum += f64::from(b.best_score / a.best_score);
             }
-            verdict_same += usize::from(fallen(&full.persons) == fallen(&ranked.persons));
+            verdict_same += usize::from((full.verdict() == Some(true)) == (cheap.verdict() == Some(true)));
         }
         bar.finish_and_clear();
         let pct = |k: usize| 100.0 * k as f64 / compared.max(1) as f64;
