@@ -7,13 +7,14 @@ use std::process::ExitCode;
 use anyhow::{Context, bail};
 use clap::Args;
 use indicatif::ProgressBar;
-use omobot_core::{LaserScan, PinholeCamera, ViewpointConfig, VirtualPitch, range_bounds_in_fov};
+use omobot_core::{LaserScan, ViewpointConfig, VirtualPitch};
 use omobot_vision::{
     BackendChoice, ClassifierKind, DecodeParams, DetectConfig, FallClassifier, FallDetector, FallMlp, FallRules, FrameDetection, HumanView,
     Pov, SearchKind, Verdict, ViewPolicy, ViewSearch, annotate, load_rgb, locate_mlp, save_png,
 };
 use serde::Serialize;
 
+use crate::input_files::{load_camera, load_scan};
 use crate::progress::progress_bar;
 
 #[derive(Args)]
@@ -114,25 +115,6 @@ struct JsonImage<'a> {
     view: Option<JsonView>,
 }
 
-/// The most bytes a scan or camera file may have.
-const MAX_SIDE_FILE_BYTES: u64 = 4 << 20;
-
-fn read_small(path: &Path, what: &str) -> anyhow::Result<String> {
-    let meta = std::fs::metadata(path).with_context(|| format!("reading {what} {}", path.display()))?;
-    if !meta.is_file() || meta.len() > MAX_SIDE_FILE_BYTES {
-        bail!("{what} {} is not a regular file of at most {} MiB", path.display(), MAX_SIDE_FILE_BYTES >> 20);
-    }
-    std::fs::read_to_string(path).with_context(|| format!("reading {what} {}", path.display()))
-}
-
-fn load_scan(path: &Path) -> anyhow::Result<LaserScan> {
-    serde_json::from_str(&read_small(path, "scan")?).with_context(|| format!("parsing scan {}", path.display()))
-}
-
-fn load_camera(path: &Path) -> anyhow::Result<PinholeCamera> {
-    PinholeCamera::from_ros_yaml(&read_small(path, "camera")?).with_context(|| format!("camera {}", path.display()))
-}
-
 /// The view policy the arguments ask for.
 fn policy(args: &DetectArgs) -> anyhow::Result<ViewPolicy> {
     if args.pov == Pov::Robot {
@@ -183,18 +165,18 @@ pub fn run(args: DetectArgs) -> anyhow::Result<ExitCode> {
     let camera = args.camera.as_deref().map(load_camera).transpose()?;
     let scan = args.scan.as_deref().map(load_scan).transpose()?;
     let policy = policy(&args)?;
-    if let (Some(s), Some(path), ViewPolicy::Human(h)) = (&scan, &args.scan, &policy) {
-        let hfov = camera.as_ref().map_or(omobot_core::OMOBOT_CAMERA_HFOV_RAD, PinholeCamera::hfov_rad);
-        if range_bounds_in_fov(s, h.camera_yaw_rad, hfov).is_none() {
-            bail!("scan {} has no valid return inside the camera's field of view", path.display());
-        }
-    }
+    let human = matches!(policy, ViewPolicy::Human(_));
     let mut builder =
         FallDetector::builder().backend(args.backend).detect_config(config).custom_classifier(classifier).view(policy).camera(camera);
     if let Some(m) = &args.model {
         builder = builder.model(m);
     }
     let mut detector = builder.build().context("loading the fall detector")?;
+    if let (Some(s), Some(path), true) = (&scan, &args.scan, human)
+        && detector.scan_range_m(s).is_none()
+    {
+        bail!("scan {} has no valid return inside the camera's field of view", path.display());
+    }
     let bar = progress_bar(args.images.len(), "detect");
     let mut failures = 0usize;
     for path in &args.images {

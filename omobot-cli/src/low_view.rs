@@ -6,11 +6,11 @@ use std::process::ExitCode;
 
 use anyhow::{Context, bail};
 use clap::Args;
-use omobot_core::PinholeCamera;
 use omobot_eval::{
     ClassMap, Dataset, DatasetFormat, LowViewConfig, LowViewIntrinsics, LowViewOptions, error_chain, write_low_view_dataset,
 };
 
+use crate::input_files::load_camera;
 use crate::progress::BarProgress;
 
 #[derive(Args)]
@@ -45,10 +45,7 @@ pub struct LowViewArgs {
 
 pub fn run(args: LowViewArgs) -> anyhow::Result<ExitCode> {
     let intrinsics = match (&args.camera, args.hfov_deg) {
-        (Some(path), _) => {
-            let text = std::fs::read_to_string(path).with_context(|| format!("reading camera {}", path.display()))?;
-            LowViewIntrinsics::Calibration(PinholeCamera::from_ros_yaml(&text).with_context(|| format!("camera {}", path.display()))?)
-        }
+        (Some(path), _) => LowViewIntrinsics::Calibration(load_camera(path)?),
         (None, Some(deg)) => {
             if !(deg.is_finite() && deg > 0.0 && deg < 180.0) {
                 bail!("--hfov-deg must be in (0, 180), got {deg}");

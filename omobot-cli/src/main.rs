@@ -8,6 +8,7 @@ mod data_path;
 mod detect;
 mod eval_falls;
 mod fit_motors;
+mod input_files;
 mod low_view;
 mod patrol;
 mod plot;

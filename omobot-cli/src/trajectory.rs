@@ -14,7 +14,7 @@ use plotters::prelude::*;
 use serde::Serialize;
 
 use crate::data_path::data_file;
-use crate::plot::{init_fonts, plot_err};
+use crate::plot::{finish, init_fonts, plot_err};
 
 #[derive(Clone, Copy, ValueEnum, PartialEq, Eq)]
 pub enum Which {
@@ -117,9 +117,7 @@ fn plot(exp: &CircleExperiment, runs: &[CircleRun], path: &std::path::Path) -> a
             .label(format!("{} (RMS {:.3} m)", run.controller.name(), run.errors.rms_deviation_m))
             .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], colour));
     }
-    chart.configure_series_labels().background_style(WHITE).border_style(BLACK).draw().map_err(plot_err(path))?;
-    root.present().map_err(plot_err(path))?;
-    Ok(())
+    finish(&mut chart, &root, SeriesLabelPosition::MiddleRight, path)
 }
 
 pub fn run(args: TrajectoryArgs) -> anyhow::Result<ExitCode> {

@@ -277,18 +277,12 @@ impl LowViewGeometry {
     /// Where the ray of photo pixel `u_h` meets the person plane, in the level frame; `None` if
     /// the ray never reaches it (it points away from the plane).
     pub fn photo_pixel_to_plane(&self, camera: &PinholeCamera, u_h: &Point2<f64>) -> Option<Vector3<f64>> {
-        let ray_h = Vector3::new((u_h.x - camera.cx) / camera.fx, (u_h.y - camera.cy) / camera.fy, 1.0);
-        let ray_l = self.r_h_l().transpose() * ray_h;
-        if ray_l.z <= MIN_DEPTH_M {
-            return None;
-        }
-        // c_H has z = 0, so the plane z = d is reached at t = d / ray_z.
-        Some(self.photo_centre_l() + ray_l * (self.plane_distance_m / ray_l.z))
+        self.maps().photo_pixel_to_plane(camera, u_h)
     }
 
     /// Projects a level-frame point into the photo; `None` if it is behind the photo camera.
     pub fn project_to_photo(&self, camera: &PinholeCamera, p_l: &Vector3<f64>) -> Option<Point2<f64>> {
-        project(camera, &(self.r_h_l() * (p_l - self.photo_centre_l())))
+        self.maps().project_to_photo(camera, p_l)
     }
 
     /// Projects a level-frame point into the robot camera; `None` if it is behind it.
@@ -299,13 +293,50 @@ impl LowViewGeometry {
     /// The photo pixel a robot pixel shows (through the person plane); `None` if that plane point
     /// is behind the photo camera.
     pub fn robot_to_photo(&self, camera: &PinholeCamera, u_r: &Point2<f64>) -> Option<Point2<f64>> {
-        self.project_to_photo(camera, &self.robot_pixel_to_plane(camera, u_r))
+        self.maps().robot_to_photo(camera, u_r)
     }
 
     /// The robot pixel where a photo pixel lands (through the person plane); `None` if its ray
     /// misses the plane.
     pub fn photo_to_robot(&self, camera: &PinholeCamera, u_h: &Point2<f64>) -> Option<Point2<f64>> {
-        self.project_to_robot(camera, &self.photo_pixel_to_plane(camera, u_h)?)
+        self.maps().photo_to_robot(camera, u_h)
+    }
+
+    /// The pixel maps with the pitch rotation computed once (for per-pixel and per-box loops).
+    fn maps(&self) -> PlaneMaps<'_> {
+        let r_h_l = self.r_h_l();
+        PlaneMaps { geometry: self, r_h_l, r_l_h: r_h_l.transpose() }
+    }
+}
+
+/// The maps of one [`LowViewGeometry`] with its rotations R_HL and R_LH = R_HLᵀ precomputed.
+struct PlaneMaps<'a> {
+    geometry: &'a LowViewGeometry,
+    r_h_l: Matrix3<f64>,
+    r_l_h: Matrix3<f64>,
+}
+
+impl PlaneMaps<'_> {
+    fn photo_pixel_to_plane(&self, camera: &PinholeCamera, u_h: &Point2<f64>) -> Option<Vector3<f64>> {
+        let ray_h = Vector3::new((u_h.x - camera.cx) / camera.fx, (u_h.y - camera.cy) / camera.fy, 1.0);
+        let ray_l = self.r_l_h * ray_h;
+        if ray_l.z <= MIN_DEPTH_M {
+            return None;
+        }
+        // c_H has z = 0, so the plane z = d is reached at t = d / ray_z.
+        Some(self.geometry.photo_centre_l() + ray_l * (self.geometry.plane_distance_m / ray_l.z))
+    }
+
+    fn project_to_photo(&self, camera: &PinholeCamera, p_l: &Vector3<f64>) -> Option<Point2<f64>> {
+        project(camera, &(self.r_h_l * (p_l - self.geometry.photo_centre_l())))
+    }
+
+    fn robot_to_photo(&self, camera: &PinholeCamera, u_r: &Point2<f64>) -> Option<Point2<f64>> {
+        self.project_to_photo(camera, &self.geometry.robot_pixel_to_plane(camera, u_r))
+    }
+
+    fn photo_to_robot(&self, camera: &PinholeCamera, u_h: &Point2<f64>) -> Option<Point2<f64>> {
+        self.geometry.project_to_robot(camera, &self.photo_pixel_to_plane(camera, u_h)?)
     }
 }
 
@@ -359,8 +390,9 @@ pub fn render_low_view(photo: &RgbImage, camera: &PinholeCamera, geometry: &LowV
             photo_height: photo.height(),
         });
     }
+    let maps = geometry.maps();
     Ok(RgbImage::from_fn(photo.width(), photo.height(), |x, y| {
-        match geometry.robot_to_photo(camera, &Point2::new(f64::from(x), f64::from(y))) {
+        match maps.robot_to_photo(camera, &Point2::new(f64::from(x), f64::from(y))) {
             Some(q) => sample_padded(photo, q.x, q.y),
             None => Rgb([PAD_VALUE; 3]),
         }
@@ -393,12 +425,13 @@ pub fn map_box(labelled: &LabelledBox, camera: &PinholeCamera, geometry: &LowVie
     let x2 = f64::from(labelled.cx + labelled.w / 2.0) * w - 0.5;
     let y1 = f64::from(labelled.cy - labelled.h / 2.0) * h - 0.5;
     let y2 = f64::from(labelled.cy + labelled.h / 2.0) * h - 0.5;
+    let maps = geometry.maps();
     let (mut lo, mut hi) = (Point2::new(f64::INFINITY, f64::INFINITY), Point2::new(f64::NEG_INFINITY, f64::NEG_INFINITY));
     for i in 0..EDGE_SAMPLES {
         let s = i as f64 / (EDGE_SAMPLES - 1) as f64;
         let (xs, ys) = (x1 + s * (x2 - x1), y1 + s * (y2 - y1));
         for p in [Point2::new(xs, y1), Point2::new(xs, y2), Point2::new(x1, ys), Point2::new(x2, ys)] {
-            let Some(q) = geometry.photo_to_robot(camera, &p) else {
+            let Some(q) = maps.photo_to_robot(camera, &p) else {
                 return BoxOutcome::OffPlane;
             };
             lo = Point2::new(lo.x.min(q.x + 0.5), lo.y.min(q.y + 0.5));

@@ -367,11 +367,6 @@ impl LowViewWriter {
         self.planned.is_empty()
     }
 
-    /// The input name of image `index` (for messages).
-    pub fn source_name(&self, index: usize) -> Option<&str> {
-        self.planned.get(index).map(|p| p.sample.name.as_str())
-    }
-
     /// Loads, re-renders and writes image `index` (and its label file).
     ///
     /// # Panics

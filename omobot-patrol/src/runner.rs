@@ -209,7 +209,7 @@ impl RunnerConfig {
     /// The robot configuration of `robot_yaml`, if set.
     pub fn robot(&self) -> Result<Option<RobotConfig>, RunnerError> {
         let Some(p) = &self.robot_yaml else { return Ok(None) };
-        RobotConfig::from_omobot_yaml(&read(p)?).map(Some).map_err(|source| RunnerError::Robot { path: p.clone(), source })
+        RobotConfig::read(p).map(Some).map_err(|source| RunnerError::Robot { path: p.clone(), source })
     }
 
     /// The camera calibration of `camera_yaml`, if set.
@@ -524,11 +524,6 @@ impl PatrolRunner {
             RunnerBackend::Sim(s) => Some(s),
             RunnerBackend::Hardware(_) => None,
         }
-    }
-
-    /// The landmarks visited each round.
-    pub fn order(&self) -> &[String] {
-        &self.order
     }
 
     /// Runs one round: writes its log, queues its alerts (the fall alert with the decisive frame)

@@ -129,14 +129,19 @@ impl HumanView {
         Ok(())
     }
 
-    /// The plane distances to try for a frame: the scan's valid returns inside the camera's field
-    /// of view (from `min_plane_distance_m`), else `range_m`.
-    pub fn range_for(&self, scan: Option<&LaserScan>, hfov_rad: f64) -> (f64, f64) {
+    /// The plane distances the scan gives: its valid returns inside the camera's field of view
+    /// (from `min_plane_distance_m`); `None` when it has none there.
+    pub fn scan_range(&self, scan: &LaserScan, hfov_rad: f64) -> Option<(f64, f64)> {
         let near = self.min_plane_distance_m;
-        scan.and_then(|s| range_bounds_in_fov(s, self.camera_yaw_rad, hfov_rad))
+        range_bounds_in_fov(scan, self.camera_yaw_rad, hfov_rad)
             .map(|b| (b.min_m.max(near), b.max_m.max(b.min_m.max(near))))
             .filter(|(lo, _)| *lo > 0.0)
-            .unwrap_or(self.range_m)
+    }
+
+    /// The plane distances to try for a frame: [`HumanView::scan_range`] when a scan is given and
+    /// has returns in view, else `range_m`.
+    pub fn range_for(&self, scan: Option<&LaserScan>, hfov_rad: f64) -> (f64, f64) {
+        scan.and_then(|s| self.scan_range(s, hfov_rad)).unwrap_or(self.range_m)
     }
 }
 
@@ -264,8 +269,8 @@ impl FallDetector {
                 Ok(FramePoses { persons: self.estimator.detect(image)?, view: None, view_scores: Vec::new(), range_m: None })
             }
             ViewPolicy::Human(human) => {
-                let views = self.views_for(image, scan)?;
                 let range = human.range_for(scan, self.hfov_rad());
+                let views = self.sample_views(image, &human, range)?;
                 let found = self.estimator.detect_views(image, &views, human.search)?;
                 Ok(FramePoses { persons: found.persons, view: found.chosen, view_scores: found.view_scores, range_m: Some(range) })
             }
@@ -275,11 +280,22 @@ impl FallDetector {
     /// The views the human policy warps a frame of this size to (empty for the robot view).
     pub fn views_for(&self, image: &RgbImage, scan: Option<&LaserScan>) -> Result<Vec<ViewSample>, VisionError> {
         let ViewPolicy::Human(human) = &self.policy else { return Ok(Vec::new()) };
-        let (lo, hi) = human.range_for(scan, self.hfov_rad());
+        self.sample_views(image, human, human.range_for(scan, self.hfov_rad()))
+    }
+
+    fn sample_views(&self, image: &RgbImage, human: &HumanView, (lo, hi): (f64, f64)) -> Result<Vec<ViewSample>, VisionError> {
         Ok(sample_views_for_image(self.camera.as_ref(), image.width(), image.height(), &human.viewpoint, lo, hi, human.samples)?)
     }
 
-    fn hfov_rad(&self) -> f64 {
+    /// The plane distances a scan gives the human policy (`None`: the robot view, or no return in
+    /// the camera's field of view, so the fixed range would be used).
+    pub fn scan_range_m(&self, scan: &LaserScan) -> Option<(f64, f64)> {
+        let ViewPolicy::Human(human) = &self.policy else { return None };
+        human.scan_range(scan, self.hfov_rad())
+    }
+
+    /// The robot camera's horizontal field of view: the calibration's, else the Omobot camera's.
+    pub fn hfov_rad(&self) -> f64 {
         self.camera.as_ref().map_or(OMOBOT_CAMERA_HFOV_RAD, PinholeCamera::hfov_rad)
     }
 
