@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """A real SMTP server for the alert tests: aiosmtpd on 127.0.0.1, saving every accepted message.
 
-For message N it writes DIR/N.json ({"mail_from", "rcpt_tos", "subject", "attachments": [file names]}) and each
+For message N it writes DIR/N.json ({"mail_from", "rcpt_tos", "subject", "attachments": [file names], "content_types": [MIME types], "body": text}) and each
 attachment's bytes as DIR/N.att<K>. Runs until killed.
 
 Usage: python3 scripts/smtp_sink.py PORT DIR [CERT KEY starttls|implicit]   (needs: pip install aiosmtpd)
@@ -26,12 +26,15 @@ class Saver:
     async def handle_DATA(self, server, session, envelope):
         self.n += 1
         msg = email.message_from_bytes(envelope.content, policy=email.policy.default)
-        names = []
+        names, types = [], []
+        body = msg.get_body(preferencelist=("plain",))
         for k, part in enumerate(msg.iter_attachments()):
+            types.append(part.get_content_type())
             with open(os.path.join(self.out, f"{self.n}.att{k}"), "wb") as f:
                 f.write(part.get_payload(decode=True))
             names.append(part.get_filename())
-        record = {"mail_from": envelope.mail_from, "rcpt_tos": envelope.rcpt_tos, "subject": str(msg["subject"]), "attachments": names}
+        record = {"mail_from": envelope.mail_from, "rcpt_tos": envelope.rcpt_tos, "subject": str(msg["subject"]), "attachments": names, "content_types": types,
+                  "body": body.get_content() if body is not None else ""}
         tmp = os.path.join(self.out, f"{self.n}.json.tmp")
         with open(tmp, "w") as f:
             json.dump(record, f)

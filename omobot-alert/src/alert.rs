@@ -57,6 +57,20 @@ pub struct RobotPosition {
     pub place: Option<String>,
 }
 
+/// Where the person was estimated to be (map frame): the bearing of their box centre from the
+/// camera and the LiDAR range along it.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct PersonPosition {
+    /// x, metres.
+    pub x_m: f64,
+    /// y, metres.
+    pub y_m: f64,
+    /// Range from the robot, metres.
+    pub range_m: f64,
+    /// Bearing from the robot's heading (counter-clockwise), radians.
+    pub bearing_rad: f64,
+}
+
 /// One person's verdict in the decisive frame.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct PersonVerdict {
@@ -77,10 +91,19 @@ pub struct Alert {
     pub time_unix_s: f64,
     /// Where the robot was.
     pub position: Option<RobotPosition>,
+    /// Where the person was (the fallen one, for a fall), if it could be estimated.
+    #[serde(default)]
+    pub person_position: Option<PersonPosition>,
     /// The persons' verdicts.
     pub persons: Vec<PersonVerdict>,
     /// File name to give the attached image (e.g. `frame.png`).
     pub image_name: Option<String>,
+    /// Repeats of the same event merged into this alert while it waited (see the outbox's cooldown).
+    #[serde(default)]
+    pub repeats: u32,
+    /// When the last repeat was seen, seconds since the Unix epoch.
+    #[serde(default)]
+    pub last_seen_unix_s: Option<f64>,
 }
 
 impl Alert {
@@ -89,6 +112,16 @@ impl Alert {
     pub fn new(kind: AlertKind, time_unix_s: f64) -> Self {
         let ms = (time_unix_s.max(0.0) * 1000.0) as u64;
         let key: String = kind.cooldown_key().chars().map(|c| if c.is_ascii_alphanumeric() { c } else { '-' }).take(40).collect();
-        Self { id: format!("{ms:013}-{key}"), kind, time_unix_s, position: None, persons: Vec::new(), image_name: None }
+        Self {
+            id: format!("{ms:013}-{key}"),
+            kind,
+            time_unix_s,
+            position: None,
+            person_position: None,
+            persons: Vec::new(),
+            image_name: None,
+            repeats: 0,
+            last_seen_unix_s: None,
+        }
     }
 }

@@ -7,10 +7,12 @@ use std::collections::BTreeMap;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
+use std::sync::{Arc, Mutex};
+
 use serde::{Deserialize, Serialize};
 
 use crate::alert::Alert;
-use crate::sink::AlertSink;
+use crate::sink::{AlertSink, SinkSpec};
 
 /// Errors of the outbox itself (not of delivery, which is retried).
 #[derive(Debug, thiserror::Error)]
@@ -33,6 +35,14 @@ pub enum OutboxError {
         #[source]
         source: serde_json::Error,
     },
+    /// A bound was reached.
+    #[error("{what}: at most {limit}")]
+    Limit {
+        /// What is bounded.
+        what: &'static str,
+        /// The bound.
+        limit: String,
+    },
 }
 
 fn io_err(path: &Path) -> impl Fn(std::io::Error) -> OutboxError + '_ {
@@ -44,7 +54,7 @@ fn json_err(path: &Path) -> impl Fn(serde_json::Error) -> OutboxError + '_ {
 }
 
 /// An error and its causes in one line (`a: b: c`), as the outbox records a failed delivery.
-fn error_chain(e: &dyn std::error::Error) -> String {
+pub fn error_chain(e: &dyn std::error::Error) -> String {
     let mut text = e.to_string();
     let mut cause = e.source();
     while let Some(c) = cause {
@@ -82,6 +92,12 @@ impl RetryPolicy {
 struct Entry {
     alert: Alert,
     has_image: bool,
+    /// The image's file name in the outbox folder (entries written before it was kept: `ID.png`).
+    #[serde(default)]
+    image_file: Option<String>,
+    /// Where the alert goes; `None` for entries queued without one (delivered with the sink given).
+    #[serde(default)]
+    route: Option<SinkSpec>,
     attempts: u32,
     next_attempt_unix_s: f64,
     last_error: Option<String>,
@@ -92,7 +108,8 @@ struct Entry {
 pub enum Enqueued {
     /// Written to the outbox.
     Queued(String),
-    /// A repeat of an alert raised within the cooldown (its id); nothing new is sent.
+    /// A repeat of an alert still waiting in the outbox, raised within the cooldown (its id): the
+    /// waiting entry counts the repeat; nothing new is sent.
     Suppressed(String),
 }
 
@@ -100,7 +117,7 @@ impl std::fmt::Display for Enqueued {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
             Self::Queued(id) => write!(f, "queued as {id}"),
-            Self::Suppressed(id) => write!(f, "merged into {id} (same kind within the cooldown)"),
+            Self::Suppressed(id) => write!(f, "merged into {id} (same kind within the cooldown, still waiting)"),
         }
     }
 }
@@ -118,19 +135,59 @@ pub struct FlushReport {
     pub unreadable: Vec<PathBuf>,
 }
 
-/// An outbox folder.
+/// An alert due for delivery, read from the outbox.
+#[derive(Debug, Clone)]
+pub struct Pending {
+    /// Its id.
+    pub id: String,
+    /// The alert.
+    pub alert: Alert,
+    /// Its image, if it has one and the file could be read.
+    pub image: Option<Vec<u8>>,
+    /// Where it goes, as queued.
+    pub route: Option<SinkSpec>,
+    /// Failed attempts so far.
+    pub attempts: u32,
+}
+
+/// The alerts [`Outbox::due`] found.
+#[derive(Debug, Clone, Default)]
+pub struct DueAlerts {
+    /// Due now.
+    pub due: Vec<Pending>,
+    /// Waiting for their next retry.
+    pub deferred: Vec<String>,
+    /// Entry or image files that could not be read (left in place).
+    pub unreadable: Vec<PathBuf>,
+}
+
+/// The most entries one outbox folder may hold; [`Outbox::enqueue`] refuses more.
+pub const MAX_OUTBOX_ENTRIES: usize = 10_000;
+/// The largest image an alert may carry, bytes.
+pub const MAX_ALERT_IMAGE_BYTES: usize = 32 << 20;
+/// The largest entry file read back, bytes.
+const MAX_ENTRY_BYTES: u64 = 1 << 20;
+
+/// An outbox folder. Clones share one lock, so threads of one process can queue, deliver and
+/// record results at once without losing an update.
 #[derive(Debug, Clone)]
 pub struct Outbox {
     dir: PathBuf,
     policy: RetryPolicy,
+    lock: Arc<Mutex<()>>,
 }
 
 fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), OutboxError> {
     let tmp = path.with_extension("tmp");
-    let mut f = std::fs::File::create(&tmp).map_err(io_err(&tmp))?;
-    f.write_all(bytes).map_err(io_err(&tmp))?;
-    f.sync_all().map_err(io_err(&tmp))?;
-    drop(f);
+    let written = (|| {
+        let mut f = std::fs::File::create(&tmp)?;
+        f.write_all(bytes)?;
+        f.sync_all()
+    })();
+    if let Err(source) = written {
+        let _ = std::fs::remove_file(&tmp);
+        return Err(OutboxError::Io { path: tmp, source });
+    }
     std::fs::rename(&tmp, path).map_err(io_err(path))?;
     if let Some(parent) = path.parent()
         && let Ok(d) = std::fs::File::open(parent)
@@ -140,19 +197,38 @@ fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), OutboxError> {
     Ok(())
 }
 
+fn read_small(path: &Path) -> Option<Vec<u8>> {
+    let meta = std::fs::metadata(path).ok()?;
+    (meta.is_file() && meta.len() <= MAX_ENTRY_BYTES).then(|| std::fs::read(path).ok()).flatten()
+}
+
 impl Outbox {
     /// Opens (creating) an outbox folder.
     pub fn open(dir: &Path, policy: RetryPolicy) -> Result<Self, OutboxError> {
         std::fs::create_dir_all(dir).map_err(io_err(dir))?;
-        Ok(Self { dir: dir.to_path_buf(), policy })
+        Ok(Self { dir: dir.to_path_buf(), policy, lock: Arc::new(Mutex::new(())) })
+    }
+
+    /// The folder.
+    pub fn dir(&self) -> &Path {
+        &self.dir
+    }
+
+    /// The retry policy.
+    pub fn policy(&self) -> &RetryPolicy {
+        &self.policy
+    }
+
+    fn guard(&self) -> std::sync::MutexGuard<'_, ()> {
+        self.lock.lock().unwrap_or_else(std::sync::PoisonError::into_inner)
     }
 
     fn entry_path(&self, id: &str) -> PathBuf {
         self.dir.join(format!("{id}.json"))
     }
 
-    fn image_path(&self, id: &str) -> PathBuf {
-        self.dir.join(format!("{id}.png"))
+    fn image_path(&self, id: &str, entry: &Entry) -> PathBuf {
+        self.dir.join(entry.image_file.clone().unwrap_or_else(|| format!("{id}.png")))
     }
 
     fn cooldown_path(&self) -> PathBuf {
@@ -160,26 +236,75 @@ impl Outbox {
     }
 
     fn cooldown(&self) -> BTreeMap<String, (f64, String)> {
-        std::fs::read(self.cooldown_path()).ok().and_then(|b| serde_json::from_slice(&b).ok()).unwrap_or_default()
+        read_small(&self.cooldown_path()).and_then(|b| serde_json::from_slice(&b).ok()).unwrap_or_default()
     }
 
-    /// Writes an alert (and its image) to the outbox, unless an alert with the same cooldown key
-    /// was queued less than the cooldown ago.
+    fn read_entry(&self, id: &str) -> Option<Entry> {
+        read_small(&self.entry_path(id)).and_then(|b| serde_json::from_slice::<Entry>(&b).ok())
+    }
+
+    fn write_entry(&self, id: &str, entry: &Entry) -> Result<(), OutboxError> {
+        let path = self.entry_path(id);
+        let json = serde_json::to_vec_pretty(entry).map_err(json_err(&path))?;
+        write_atomic(&path, &json)
+    }
+
+    /// Writes an alert (and its image) to the outbox without a route (delivered with the sink the
+    /// flush is given); see [`Outbox::enqueue_routed`].
     pub fn enqueue(&self, alert: &Alert, image: Option<&[u8]>, now_unix_s: f64) -> Result<Enqueued, OutboxError> {
+        self.enqueue_routed(alert, image, None, now_unix_s)
+    }
+
+    /// Writes an alert, its image and where it goes to the outbox — unless an alert with the same
+    /// cooldown key was queued less than the cooldown ago and is still waiting, readable, in the
+    /// outbox: then that entry counts the repeat ([`Alert::repeats`]) and nothing new is written.
+    /// A repeat whose first alert was delivered, deleted or damaged is queued as a new alert.
+    pub fn enqueue_routed(
+        &self,
+        alert: &Alert,
+        image: Option<&[u8]>,
+        route: Option<&SinkSpec>,
+        now_unix_s: f64,
+    ) -> Result<Enqueued, OutboxError> {
+        let _guard = self.guard();
         let key = alert.kind.cooldown_key();
         let mut cooldown = self.cooldown();
         if let Some((t, id)) = cooldown.get(&key)
             && now_unix_s - t < self.policy.cooldown_s
+            && let Some(mut waiting) = self.read_entry(id)
         {
+            waiting.alert.repeats = waiting.alert.repeats.saturating_add(1);
+            waiting.alert.last_seen_unix_s = Some(alert.time_unix_s);
+            self.write_entry(id, &waiting)?;
             return Ok(Enqueued::Suppressed(id.clone()));
         }
-        if let Some(img) = image {
-            write_atomic(&self.image_path(&alert.id), img)?;
+        if image.is_some_and(|i| i.len() > MAX_ALERT_IMAGE_BYTES) {
+            return Err(OutboxError::Limit { what: "alert image", limit: format!("{} MiB", MAX_ALERT_IMAGE_BYTES >> 20) });
         }
-        let entry =
-            Entry { alert: alert.clone(), has_image: image.is_some(), attempts: 0, next_attempt_unix_s: now_unix_s, last_error: None };
-        let json = serde_json::to_vec_pretty(&entry).map_err(json_err(&self.entry_path(&alert.id)))?;
-        write_atomic(&self.entry_path(&alert.id), &json)?;
+        if self.pending()?.len() >= MAX_OUTBOX_ENTRIES {
+            return Err(OutboxError::Limit { what: "outbox", limit: format!("{MAX_OUTBOX_ENTRIES} waiting alerts") });
+        }
+        let image_file = image.map(|bytes| {
+            let ext = match crate::message::image_mime(bytes) {
+                "image/png" => "png",
+                "image/jpeg" => "jpg",
+                _ => "bin",
+            };
+            format!("{}.{ext}", alert.id)
+        });
+        if let (Some(bytes), Some(name)) = (image, &image_file) {
+            write_atomic(&self.dir.join(name), bytes)?;
+        }
+        let entry = Entry {
+            alert: alert.clone(),
+            has_image: image.is_some(),
+            image_file,
+            route: route.cloned(),
+            attempts: 0,
+            next_attempt_unix_s: now_unix_s,
+            last_error: None,
+        };
+        self.write_entry(&alert.id, &entry)?;
         cooldown.insert(key, (now_unix_s, alert.id.clone()));
         let cj = serde_json::to_vec(&cooldown).map_err(json_err(&self.cooldown_path()))?;
         write_atomic(&self.cooldown_path(), &cj)?;
@@ -201,7 +326,62 @@ impl Outbox {
         Ok(ids)
     }
 
-    /// Tries every due alert once with `sink`.
+    /// The waiting alerts due at `now_unix_s` (all of them with `force`), with their images.
+    pub fn due(&self, now_unix_s: f64, force: bool) -> Result<DueAlerts, OutboxError> {
+        let mut out = DueAlerts::default();
+        for id in self.pending()? {
+            let Some(entry) = self.read_entry(&id) else {
+                out.unreadable.push(self.entry_path(&id));
+                continue;
+            };
+            if !force && entry.next_attempt_unix_s > now_unix_s {
+                out.deferred.push(id);
+                continue;
+            }
+            let image = if entry.has_image {
+                let path = self.image_path(&id, &entry);
+                let bytes = std::fs::read(&path).ok();
+                if bytes.is_none() {
+                    out.unreadable.push(path);
+                }
+                bytes
+            } else {
+                None
+            };
+            out.due.push(Pending { id, alert: entry.alert, image, route: entry.route, attempts: entry.attempts });
+        }
+        Ok(out)
+    }
+
+    /// Records a delivery: removes the entry and its image.
+    pub fn mark_delivered(&self, id: &str) -> Result<(), OutboxError> {
+        let _guard = self.guard();
+        let path = self.entry_path(id);
+        let entry = self.read_entry(id);
+        match std::fs::remove_file(&path) {
+            Ok(()) => {}
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
+            Err(source) => return Err(OutboxError::Io { path, source }),
+        }
+        if let Some(entry) = entry {
+            let _ = std::fs::remove_file(self.image_path(id, &entry));
+        }
+        Ok(())
+    }
+
+    /// Records a failed attempt: the entry's next try is after the backoff. Returns when that is
+    /// (seconds since the epoch), or `None` when the entry is no longer readable.
+    pub fn mark_failed(&self, id: &str, why: &str, now_unix_s: f64) -> Result<Option<f64>, OutboxError> {
+        let _guard = self.guard();
+        let Some(mut entry) = self.read_entry(id) else { return Ok(None) };
+        entry.attempts = entry.attempts.saturating_add(1);
+        entry.next_attempt_unix_s = now_unix_s + self.policy.delay_s(entry.attempts);
+        entry.last_error = Some(why.to_string());
+        self.write_entry(id, &entry)?;
+        Ok(Some(entry.next_attempt_unix_s))
+    }
+
+    /// Tries every due alert once with `sink` (whatever route an entry holds).
     pub fn flush(&self, sink: &mut dyn AlertSink, now_unix_s: f64) -> Result<FlushReport, OutboxError> {
         self.flush_inner(sink, now_unix_s, false)
     }
@@ -212,35 +392,18 @@ impl Outbox {
     }
 
     fn flush_inner(&self, sink: &mut dyn AlertSink, now_unix_s: f64, force: bool) -> Result<FlushReport, OutboxError> {
-        let mut report = FlushReport::default();
-        for id in self.pending()? {
-            let path = self.entry_path(&id);
-            let Some(mut entry) = std::fs::read(&path).ok().and_then(|b| serde_json::from_slice::<Entry>(&b).ok()) else {
-                report.unreadable.push(path);
-                continue;
-            };
-            if !force && entry.next_attempt_unix_s > now_unix_s {
-                report.deferred.push(id);
-                continue;
-            }
-            let image = if entry.has_image { std::fs::read(self.image_path(&id)).ok() } else { None };
-            if entry.has_image && image.is_none() {
-                report.unreadable.push(self.image_path(&id));
-            }
-            match sink.deliver(&entry.alert, image.as_deref()) {
+        let found = self.due(now_unix_s, force)?;
+        let mut report = FlushReport { deferred: found.deferred, unreadable: found.unreadable, ..FlushReport::default() };
+        for p in found.due {
+            match sink.deliver(&p.alert, p.image.as_deref()) {
                 Ok(()) => {
-                    std::fs::remove_file(&path).map_err(io_err(&path))?;
-                    let _ = std::fs::remove_file(self.image_path(&id));
-                    report.delivered.push(id);
+                    self.mark_delivered(&p.id)?;
+                    report.delivered.push(p.id);
                 }
                 Err(e) => {
-                    entry.attempts += 1;
-                    entry.next_attempt_unix_s = now_unix_s + self.policy.delay_s(entry.attempts);
                     let why = error_chain(&e);
-                    entry.last_error = Some(why.clone());
-                    let json = serde_json::to_vec_pretty(&entry).map_err(json_err(&path))?;
-                    write_atomic(&path, &json)?;
-                    report.failed.push((id, why));
+                    self.mark_failed(&p.id, &why, now_unix_s)?;
+                    report.failed.push((p.id, why));
                 }
             }
         }
@@ -306,8 +469,48 @@ mod tests {
         assert!(matches!(ob.enqueue(&other, None, 102.0).unwrap(), Enqueued::Queued(_)));
         assert!(matches!(ob.enqueue(&Alert::new(AlertKind::Fall, 800.0), None, 800.0).unwrap(), Enqueued::Queued(_)));
         assert_eq!(ob.pending().unwrap().len(), 3);
-        assert_eq!(Enqueued::Suppressed("x".into()).to_string(), "merged into x (same kind within the cooldown)");
+        assert_eq!(Enqueued::Suppressed("x".into()).to_string(), "merged into x (same kind within the cooldown, still waiting)");
         assert_eq!(Enqueued::Queued("x".into()).to_string(), "queued as x");
+    }
+
+    #[test]
+    fn regression_a_repeat_is_not_merged_into_a_deleted_or_damaged_entry() {
+        let dir = tempfile::tempdir().unwrap();
+        let ob = Outbox::open(dir.path(), RetryPolicy::default()).unwrap();
+        let first = Alert::new(AlertKind::Fall, 100.0);
+        ob.enqueue(&first, None, 100.0).unwrap();
+        // A repeat while it waits is counted on the waiting entry.
+        assert_eq!(ob.enqueue(&Alert::new(AlertKind::Fall, 110.0), None, 110.0).unwrap(), Enqueued::Suppressed(first.id.clone()));
+        let due = ob.due(110.0, true).unwrap().due;
+        assert_eq!((due[0].alert.repeats, due[0].alert.last_seen_unix_s), (1, Some(110.0)));
+        // The entry is overwritten with garbage: the next fall is a new alert, not merged into nothing.
+        std::fs::write(dir.path().join(format!("{}.json", first.id)), b"garbage").unwrap();
+        let second = Alert::new(AlertKind::Fall, 120.0);
+        assert_eq!(ob.enqueue(&second, None, 120.0).unwrap(), Enqueued::Queued(second.id.clone()));
+        // Deleted (or delivered): the next fall is queued too.
+        std::fs::remove_file(dir.path().join(format!("{}.json", second.id))).unwrap();
+        let third = Alert::new(AlertKind::Fall, 130.0);
+        assert_eq!(ob.enqueue(&third, None, 130.0).unwrap(), Enqueued::Queued(third.id.clone()));
+        let mut sink = Flaky { up: true, got: vec![] };
+        ob.flush(&mut sink, 130.0).unwrap();
+        let fourth = Alert::new(AlertKind::Fall, 140.0);
+        assert_eq!(ob.enqueue(&fourth, None, 140.0).unwrap(), Enqueued::Queued(fourth.id.clone()));
+    }
+
+    #[test]
+    fn an_entry_keeps_its_route_and_the_image_its_type() {
+        let dir = tempfile::tempdir().unwrap();
+        let ob = Outbox::open(dir.path(), RetryPolicy::default()).unwrap();
+        let route = SinkSpec::eml(vec!["a@example.org".into()], &dir.path().join("eml"));
+        let a = Alert::new(AlertKind::Fall, 100.0);
+        ob.enqueue_routed(&a, Some(&[0xFF, 0xD8, 0xFF, 0xE0]), Some(&route), 100.0).unwrap();
+        assert!(dir.path().join(format!("{}.jpg", a.id)).is_file());
+        let again = Outbox::open(dir.path(), RetryPolicy::default()).unwrap();
+        let due = again.due(100.0, false).unwrap().due;
+        assert_eq!(due[0].route.as_ref(), Some(&route));
+        assert_eq!(due[0].image.as_deref(), Some(&[0xFF, 0xD8, 0xFF, 0xE0][..]));
+        again.mark_delivered(&a.id).unwrap();
+        assert!(std::fs::read_dir(dir.path()).unwrap().flatten().all(|e| !e.file_name().to_string_lossy().starts_with(&a.id)));
     }
 
     #[test]

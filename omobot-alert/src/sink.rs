@@ -9,9 +9,11 @@ use lettre::message::Mailbox;
 use lettre::transport::smtp::authentication::Credentials;
 use lettre::transport::smtp::client::{Certificate, Tls, TlsParameters};
 use lettre::{FileTransport, SmtpTransport, Transport};
+use serde::{Deserialize, Serialize};
 
 use crate::alert::Alert;
 use crate::message;
+use crate::smtp_url::{SmtpSecurity, SmtpUrl, SmtpUrlError};
 
 /// Errors of a sink. Messages never contain credentials.
 #[derive(Debug, thiserror::Error)]
@@ -28,13 +30,13 @@ pub enum SinkError {
         #[source]
         source: lettre::address::AddressError,
     },
-    /// The SMTP URL holds credentials.
-    #[error("put SMTP credentials in environment variables or a credentials file, not in the URL")]
-    CredentialsInUrl,
-    /// The SMTP URL is not understood.
+    /// The SMTP URL is refused (unknown keys, credentials, bad host or port).
+    #[error(transparent)]
+    Url(#[from] SmtpUrlError),
+    /// The SMTP transport could not be built from the URL.
     #[error("SMTP URL `{url}`")]
     SmtpUrl {
-        /// The URL.
+        /// The URL, scheme, host and port only.
         url: String,
         /// Why.
         #[source]
@@ -53,7 +55,7 @@ pub enum SinkError {
         path: PathBuf,
         /// Why.
         #[source]
-        source: std::io::Error,
+        source: omobot_core::FileError,
     },
     /// The credentials file does not hold a user and a password.
     #[error("credentials file {}: expected the user on line 1 and the password on line 2", path.display())]
@@ -73,6 +75,17 @@ pub enum SinkError {
     /// The email could not be built (bad address, …).
     #[error("building the email")]
     Message(#[from] lettre::error::Error),
+    /// The server did not answer within the timeout; the alert stays in the outbox.
+    #[error("delivery via {sink} timed out after {after_s:.0} s (no answer from the server)")]
+    Timeout {
+        /// The sink.
+        sink: String,
+        /// The timeout, seconds.
+        after_s: f64,
+    },
+    /// The timeout is not a positive number of seconds of at most an hour.
+    #[error("the SMTP timeout must be in (0, 3600] s, not {0}")]
+    TimeoutValue(f64),
     /// Delivery failed; the alert stays in the outbox.
     #[error("delivery via {sink} failed")]
     Delivery {
@@ -119,7 +132,8 @@ pub fn credentials_from(user_var: &str, password_var: &str, file: Option<&Path>)
         return Ok(Some(Credentials::new(u, p)));
     }
     let Some(path) = file else { return Ok(None) };
-    let text = std::fs::read_to_string(path).map_err(|source| SinkError::Read { path: path.to_path_buf(), source })?;
+    let text =
+        omobot_core::read_bounded_text(path, MAX_SIDE_FILE_BYTES).map_err(|source| SinkError::Read { path: path.to_path_buf(), source })?;
     let mut lines = text.lines();
     match (lines.next(), lines.next()) {
         (Some(u), Some(p)) if !u.trim().is_empty() => {
@@ -129,47 +143,76 @@ pub fn credentials_from(user_var: &str, password_var: &str, file: Option<&Path>)
     }
 }
 
+/// The largest credentials or CA certificate file read, bytes.
+const MAX_SIDE_FILE_BYTES: u64 = 1 << 20;
+
+/// The default connect and send timeout of SMTP deliveries, seconds.
+pub const DEFAULT_SMTP_TIMEOUT_S: f64 = 10.0;
+
 /// SMTP through lettre.
 pub struct SmtpSink {
     transport: SmtpTransport,
     mail: MailSettings,
     label: String,
+    timeout_s: f64,
+}
+
+/// Whether an SMTP error is a timeout (a socket read timeout shows as `WouldBlock` on Linux).
+fn is_timeout(e: &lettre::transport::smtp::Error) -> bool {
+    let mut cause: Option<&(dyn std::error::Error + 'static)> = std::error::Error::source(e);
+    while let Some(c) = cause {
+        if let Some(io) = c.downcast_ref::<std::io::Error>() {
+            return matches!(io.kind(), std::io::ErrorKind::TimedOut | std::io::ErrorKind::WouldBlock);
+        }
+        cause = c.source();
+    }
+    e.is_timeout()
 }
 
 impl SmtpSink {
-    /// From a URL: `smtp://host:port` (plain; STARTTLS with `?tls=required` or `?tls=opportunistic`),
-    /// `smtps://host:465` (implicit TLS). Credentials go in `credentials`, never in the URL.
-    /// `extra_root_pem` adds a trusted CA (PEM) to the system's, for a server with a private CA;
-    /// with it, plain `smtp://` URLs require STARTTLS.
+    /// From a URL checked by [`SmtpUrl::parse`]: `smtp://host:port` (plain; STARTTLS with
+    /// `?tls=required` or `?tls=opportunistic`), `smtps://host:465` (implicit TLS). Credentials go
+    /// in `credentials`, never in the URL. `extra_root_pem` adds a trusted CA (PEM) to the
+    /// system's, for a server with a private CA; with it, plain `smtp://` URLs require STARTTLS.
+    /// Connecting and each exchange with the server time out after `timeout_s`.
     pub fn from_url(
         url: &str,
         credentials: Option<Credentials>,
         mail: MailSettings,
         extra_root_pem: Option<&[u8]>,
+        timeout_s: f64,
     ) -> Result<Self, SinkError> {
-        if url.contains('@') {
-            return Err(SinkError::CredentialsInUrl);
+        let checked = SmtpUrl::parse(url)?;
+        if !(timeout_s.is_finite() && timeout_s > 0.0 && timeout_s <= 3600.0) {
+            return Err(SinkError::TimeoutValue(timeout_s));
         }
-        let mut builder = SmtpTransport::from_url(url)
-            .map_err(|source| SinkError::SmtpUrl { url: url.to_string(), source })?
-            .timeout(Some(Duration::from_secs(15)));
+        let label = checked.to_string();
+        let mut builder = SmtpTransport::from_url(checked.as_str())
+            .map_err(|source| SinkError::SmtpUrl { url: label.clone(), source })?
+            .timeout(Some(Duration::from_secs_f64(timeout_s)));
         if let Some(pem) = extra_root_pem {
-            let host = url.split("://").nth(1).unwrap_or("").split([':', '/', '?']).next().unwrap_or("").to_string();
             let cert = Certificate::from_pem(pem).map_err(SinkError::Certificate)?;
-            let params = TlsParameters::builder(host).add_root_certificate(cert).build_rustls().map_err(SinkError::Tls)?;
-            builder = builder.tls(if url.starts_with("smtps://") { Tls::Wrapper(params) } else { Tls::Required(params) });
+            let params =
+                TlsParameters::builder(checked.host().to_string()).add_root_certificate(cert).build_rustls().map_err(SinkError::Tls)?;
+            builder = builder.tls(if checked.security() == SmtpSecurity::Wrapper { Tls::Wrapper(params) } else { Tls::Required(params) });
         }
         if let Some(c) = credentials {
             builder = builder.credentials(c);
         }
-        Ok(Self { transport: builder.build(), mail, label: url.to_string() })
+        Ok(Self { transport: builder.build(), mail, label, timeout_s })
     }
 }
 
 impl AlertSink for SmtpSink {
     fn deliver(&mut self, alert: &Alert, image: Option<&[u8]>) -> Result<(), SinkError> {
         let msg = message::build(alert, &self.mail.from, &self.mail.to, image)?;
-        self.transport.send(&msg).map(|_| ()).map_err(|e| SinkError::Delivery { sink: self.label.clone(), source: Box::new(e) })
+        self.transport.send(&msg).map(|_| ()).map_err(|e| {
+            if is_timeout(&e) {
+                SinkError::Timeout { sink: self.label.clone(), after_s: self.timeout_s }
+            } else {
+                SinkError::Delivery { sink: self.label.clone(), source: Box::new(e) }
+            }
+        })
     }
 
     fn name(&self) -> String {
@@ -236,8 +279,10 @@ pub const SMTP_USER_ENV: &str = "OMOBOT_SMTP_USER";
 /// Environment variable holding the SMTP password.
 pub const SMTP_PASSWORD_ENV: &str = "OMOBOT_SMTP_PASSWORD";
 
-/// Where alerts go, as a command line or a run configuration names it.
-#[derive(Debug, Clone, PartialEq)]
+/// Where alerts go, as a command line or a run configuration names it; the outbox keeps it with
+/// each entry, so a retry goes where the alert was meant to go (credentials are not kept: they
+/// come from the environment or the credentials file at each try).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct SinkSpec {
     /// The From address.
     pub from: String,
@@ -254,6 +299,13 @@ pub struct SinkSpec {
     pub stdout: bool,
     /// Without an SMTP URL (and not `stdout`): the folder of `.eml` files.
     pub eml_dir: PathBuf,
+    /// Connect and send timeout of SMTP deliveries, seconds.
+    #[serde(default = "default_timeout_s")]
+    pub timeout_s: f64,
+}
+
+fn default_timeout_s() -> f64 {
+    DEFAULT_SMTP_TIMEOUT_S
 }
 
 impl SinkSpec {
@@ -267,7 +319,14 @@ impl SinkSpec {
             ca_file: None,
             stdout: false,
             eml_dir: eml_dir.to_path_buf(),
+            timeout_s: DEFAULT_SMTP_TIMEOUT_S,
         }
+    }
+
+    /// Checks everything that can be checked without sending: the addresses, the SMTP URL, the
+    /// timeout, the credentials and CA files (by building the sink). Call it before queuing.
+    pub fn validate(&self) -> Result<(), SinkError> {
+        sink_for(self).map(drop)
     }
 }
 
@@ -280,9 +339,9 @@ pub fn sink_for(spec: &SinkSpec) -> Result<Box<dyn AlertSink + Send>, SinkError>
             let ca = spec
                 .ca_file
                 .as_ref()
-                .map(|p| std::fs::read(p).map_err(|source| SinkError::Read { path: p.clone(), source }))
+                .map(|p| omobot_core::read_bounded(p, MAX_SIDE_FILE_BYTES).map_err(|source| SinkError::Read { path: p.clone(), source }))
                 .transpose()?;
-            Box::new(SmtpSink::from_url(url, creds, mail, ca.as_deref())?)
+            Box::new(SmtpSink::from_url(url, creds, mail, ca.as_deref(), spec.timeout_s)?)
         }
         (None, true) => Box::new(WriterSink::new(std::io::stdout(), mail)),
         (None, false) => Box::new(EmlDirSink::new(&spec.eml_dir, mail)?),

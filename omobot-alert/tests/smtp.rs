@@ -56,7 +56,7 @@ fn every_responder_gets_the_image_and_outages_lose_nothing() {
     // 1. Delivered to every responder, attachment byte-identical.
     let a = alert(1000.0);
     outbox.enqueue(&a, Some(&img), 1000.0).unwrap();
-    let mut sink = SmtpSink::from_url(&url, None, mail(), None).unwrap();
+    let mut sink = SmtpSink::from_url(&url, None, mail(), None, 10.0).unwrap();
     let r = outbox.flush(&mut sink, 1000.0).unwrap();
     assert_eq!(r.delivered, vec![a.id.clone()], "{r:?}");
     let got = received(mail_dir.path());
@@ -91,7 +91,7 @@ fn every_responder_gets_the_image_and_outages_lose_nothing() {
 
 #[test]
 fn credentials_never_go_in_the_url() {
-    let e = SmtpSink::from_url("smtp://user:secret@127.0.0.1:25", None, mail(), None).err().unwrap();
+    let e = SmtpSink::from_url("smtp://user:secret@127.0.0.1:25", None, mail(), None, 10.0).err().unwrap();
     assert!(!e.to_string().contains("secret"));
 }
 
@@ -145,7 +145,7 @@ fn starttls_and_implicit_tls_deliver() {
         let port = free_port();
         let Some(_server) = start_smtp(port, &mail_dir, &[&cert, &key, Path::new(mode)]) else { return };
         let url = format!("{scheme}://127.0.0.1:{port}");
-        let mut sink = SmtpSink::from_url(&url, None, mail(), Some(&pem)).unwrap();
+        let mut sink = SmtpSink::from_url(&url, None, mail(), Some(&pem), 10.0).unwrap();
         let outbox = Outbox::open(&work.path().join(format!("outbox-{mode}")), RetryPolicy::default()).unwrap();
         let a = alert(5000.0);
         outbox.enqueue(&a, Some(&image()), 5000.0).unwrap();
@@ -153,11 +153,104 @@ fn starttls_and_implicit_tls_deliver() {
         assert_eq!(r.delivered, vec![a.id.clone()], "{mode}: {r:?}");
         assert_eq!(std::fs::read(&received(&mail_dir)[0].1).unwrap(), image(), "{mode}");
         // Without the CA the server's certificate is refused, and the alert is kept.
-        let mut untrusted = SmtpSink::from_url(&url, None, mail(), None).unwrap();
+        let mut untrusted = SmtpSink::from_url(&url, None, mail(), None, 10.0).unwrap();
         if scheme == "smtps" {
             outbox.enqueue(&alert(9000.0), None, 9000.0).unwrap();
             let r = outbox.flush(&mut untrusted, 9000.0).unwrap();
             assert_eq!(r.failed.len(), 1, "{mode}: an untrusted certificate must not be accepted: {r:?}");
         }
     }
+}
+
+/// A server that accepts connections and never says a word (a hung SMTP server).
+fn silent_server() -> (std::net::TcpListener, u16) {
+    let listener = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
+    let port = listener.local_addr().unwrap().port();
+    (listener, port)
+}
+
+#[test]
+fn regression_a_silent_server_neither_blocks_the_caller_nor_delays_other_alerts() {
+    use omobot_alert::{Courier, CourierConfig, CourierEvent, SinkSpec, Store, default_sink_factory};
+    use std::time::{Duration, Instant};
+
+    let mail_dir = tempfile::tempdir().unwrap();
+    let work = tempfile::tempdir().unwrap();
+    let port = free_port();
+    let Some(_server) = start(port, mail_dir.path()) else { return };
+    let (_silent, silent_port) = silent_server();
+    let mut config = CourierConfig::new(&work.path().join("outbox"));
+    config.fallback_dir = Some(work.path().join("fallback"));
+    config.poll_s = 0.05;
+    let courier = Courier::start(config, default_sink_factory()).unwrap();
+    let route = |port: u16| SinkSpec {
+        smtp_url: Some(format!("smtp://127.0.0.1:{port}")),
+        timeout_s: 1.0,
+        ..SinkSpec::eml(vec!["a@example.org".into()], &work.path().join("eml"))
+    };
+    let t = Instant::now();
+    let mut hung = Alert::new(AlertKind::RoomUnreachable { landmark: "C".into() }, 1000.0);
+    hung.id = "hung".into();
+    let mut fall = alert(1001.0);
+    fall.image_name = None;
+    let jpeg = image();
+    assert!(matches!(courier.raise(&hung, None, &route(silent_port)).unwrap().store, Store::Outbox(_)));
+    courier.raise(&fall, Some(&jpeg), &route(port)).unwrap();
+    assert!(t.elapsed() < Duration::from_millis(500), "raising waited {:?}", t.elapsed());
+    // The fall reaches the working server while the hung one is still being waited for.
+    let deadline = Instant::now() + Duration::from_secs(5);
+    while received(mail_dir.path()).is_empty() && Instant::now() < deadline {
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let got = received(mail_dir.path());
+    assert_eq!(got.len(), 1, "the fall was not delivered beside the hung server");
+    // The MIME type follows the bytes: a JPEG is image/jpeg, named .jpg.
+    assert_eq!(got[0].0["content_types"][0], "image/jpeg", "{:?}", got[0].0);
+    assert_eq!(got[0].0["attachments"][0], "frame.jpg");
+    assert_eq!(std::fs::read(&got[0].1).unwrap(), jpeg);
+    // The hung server times out with a plain message and the alert stays in the outbox.
+    let deadline = Instant::now() + Duration::from_secs(10);
+    let mut failed = None;
+    while failed.is_none() && Instant::now() < deadline {
+        failed = courier.events().into_iter().find_map(|e| match e {
+            CourierEvent::Failed { id, why, .. } if id == "hung" => Some(why),
+            _ => None,
+        });
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let why = failed.expect("the hung delivery never ended");
+    assert!(why.contains("timed out after 1 s") && !why.contains("os error 11"), "{why}");
+    let report = courier.shutdown(Duration::from_secs(3));
+    assert_eq!(report.kept.iter().map(|(_, id)| id.as_str()).collect::<Vec<_>>(), vec!["hung"], "{report:?}");
+    assert!(report.unsaved.is_empty());
+}
+
+#[test]
+fn regression_flush_needs_no_recipients_again_each_entry_keeps_its_own() {
+    use omobot_alert::{SinkSpec, default_sink_factory, flush_routed};
+
+    let mail_dir = tempfile::tempdir().unwrap();
+    let work = tempfile::tempdir().unwrap();
+    let port = free_port();
+    let outbox = Outbox::open(work.path(), RetryPolicy::default()).unwrap();
+    let route = |to: &str| SinkSpec {
+        smtp_url: Some(format!("smtp://127.0.0.1:{port}")),
+        timeout_s: 2.0,
+        ..SinkSpec::eml(vec![to.into()], &work.path().join("eml"))
+    };
+    // Queued while the server is down, for two different responders.
+    let first = alert(1000.0);
+    let mut second = Alert::new(AlertKind::PersonNotFound, 1001.0);
+    second.id = "second".into();
+    outbox.enqueue_routed(&first, None, Some(&route("first@example.org")), 1000.0).unwrap();
+    outbox.enqueue_routed(&second, None, Some(&route("second@example.org")), 1001.0).unwrap();
+    let r = flush_routed(&outbox, None, &default_sink_factory(), true, 4).unwrap();
+    assert_eq!(r.failed.len(), 2);
+    let Some(_server) = start(port, mail_dir.path()) else { return };
+    // The flush names no recipients: each alert goes to the responders it was raised for.
+    let r = flush_routed(&outbox, None, &default_sink_factory(), true, 4).unwrap();
+    assert_eq!(r.delivered.len(), 2, "{r:?}");
+    let mut tos: Vec<String> = received(mail_dir.path()).iter().map(|(v, _)| v["rcpt_tos"][0].as_str().unwrap().to_string()).collect();
+    tos.sort();
+    assert_eq!(tos, vec!["first@example.org".to_string(), "second@example.org".to_string()]);
 }

@@ -40,10 +40,16 @@ impl DatasetArgs {
         self.open_at(&self.dataset, self.format)
     }
 
-    /// Opens another dataset with the same fall classes (e.g. a re-rendered copy of this one).
+    /// Opens another dataset with the same fall classes (e.g. a re-rendered copy of this one);
+    /// every problem found (unreadable files, bad rows, unknown class ids, conflicting labels) is
+    /// printed on stderr.
     pub fn open_at(&self, path: &Path, format: Option<DatasetFormat>) -> anyhow::Result<Dataset> {
         let classes = ClassMap { fall_classes: self.fall_classes.clone(), ..ClassMap::default() };
-        Dataset::open(path, format, classes).with_context(|| format!("opening {}", path.display()))
+        let dataset = Dataset::open(path, format, classes).with_context(|| format!("opening {}", path.display()))?;
+        for p in &dataset.problems {
+            eprintln!("warning: {}: {}", p.place, p.message);
+        }
+        Ok(dataset)
     }
 
     /// The group split.
@@ -62,7 +68,7 @@ pub struct PoseArgs {
     /// Inference backend.
     #[arg(long, default_value = "auto")]
     pub backend: BackendChoice,
-    /// Worker threads (0 = every core, at most 256); each runs its own single-threaded model.
+    /// Worker threads (0 = every core, at most 64); each runs its own single-threaded model.
     #[arg(long, default_value_t = 0)]
     pub jobs: usize,
     /// Person-plane distance range for the human viewpoint, metres (the photos have no LiDAR scan).

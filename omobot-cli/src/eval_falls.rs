@@ -95,15 +95,18 @@ pub fn run(args: EvalFallsArgs) -> anyhow::Result<ExitCode> {
     evaluation.write(&args.out, Some(figure))?;
     print_summary(&evaluation.report);
     println!("wrote {}/{{report.md, results.json, images.csv, {figure}}}", args.out.display());
+    if !evaluation.report.problems.is_empty() {
+        eprintln!(
+            "warning: {} dataset problem(s) (files, rows or boxes that could not be used; listed above and in report.md)",
+            evaluation.report.problems.len()
+        );
+    }
     let failed = evaluation.failed_runs();
     if !failed.is_empty() {
         for run in failed {
             eprintln!("error: every image failed for {} / {} (is it a YOLO pose model?); see report.md", run.model, run.pov);
         }
         return Ok(ExitCode::FAILURE);
-    }
-    if !evaluation.report.problems.is_empty() {
-        eprintln!("note: {} dataset problem(s) (files or rows that could not be used); see report.md", evaluation.report.problems.len());
     }
     Ok(ExitCode::SUCCESS)
 }

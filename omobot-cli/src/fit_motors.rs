@@ -21,7 +21,8 @@ pub struct FitMotorsArgs {
     /// Print the fit as JSON instead of the table.
     #[arg(long)]
     json: bool,
-    /// Write a PNG of data and fit (one log only).
+    /// Write a PNG of data and fit; with several logs, one PNG per log named PLOT's stem + `-` +
+    /// the log's stem (never one over another).
     #[arg(long)]
     plot: Option<PathBuf>,
 }
@@ -98,9 +99,33 @@ fn plot(log: &MotorLog, m: &WheelMotorModels, path: &Path) -> anyhow::Result<()>
     Ok(())
 }
 
+/// One plot file per log: `plot` itself for one log; else `STEM-LOGSTEM.EXT` beside it, with
+/// `-2`, `-3`, … added when two logs share a stem, so no plot overwrites another.
+fn plot_paths(plot: &Path, logs: &[PathBuf]) -> Vec<PathBuf> {
+    if logs.len() <= 1 {
+        return vec![plot.to_path_buf(); logs.len()];
+    }
+    let stem = plot.file_stem().map_or_else(|| "fit".into(), |s| s.to_string_lossy().into_owned());
+    let ext = plot.extension().map_or_else(|| "png".into(), |e| e.to_string_lossy().into_owned());
+    let dir = plot.parent().unwrap_or(Path::new(""));
+    let mut taken: Vec<PathBuf> = Vec::with_capacity(logs.len());
+    for log in logs {
+        let log_stem = log.file_stem().map_or_else(|| "log".into(), |s| s.to_string_lossy().into_owned());
+        let mut candidate = dir.join(format!("{stem}-{log_stem}.{ext}"));
+        let mut k = 2;
+        while taken.contains(&candidate) {
+            candidate = dir.join(format!("{stem}-{log_stem}-{k}.{ext}"));
+            k += 1;
+        }
+        taken.push(candidate);
+    }
+    taken
+}
+
 pub fn run(args: FitMotorsArgs) -> anyhow::Result<ExitCode> {
     let mut failed = 0;
-    for path in &args.logs {
+    let plots = args.plot.as_deref().map(|p| plot_paths(p, &args.logs));
+    for (k, path) in args.logs.iter().enumerate() {
         let result = MotorLog::read(path).map_err(anyhow::Error::from).and_then(|log| {
             let m = WheelMotorModels::fit(&log, args.model)?;
             Ok((log, m))
@@ -112,8 +137,9 @@ pub fn run(args: FitMotorsArgs) -> anyhow::Result<ExitCode> {
                 } else {
                     println!("{}", table(&log, &m));
                 }
-                if let Some(p) = &args.plot {
+                if let Some(p) = plots.as_ref().and_then(|p| p.get(k)) {
                     plot(&log, &m, p).with_context(|| format!("plot for {}", path.display()))?;
+                    eprintln!("wrote {}", p.display());
                 }
             }
             Err(e) => {
@@ -123,4 +149,23 @@ pub fn run(args: FitMotorsArgs) -> anyhow::Result<ExitCode> {
         }
     }
     Ok(if failed > 0 { ExitCode::FAILURE } else { ExitCode::SUCCESS })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn several_logs_get_one_plot_each() {
+        // Regression (#13): `fit-motors --plot fit.png` with two logs wrote both plots to fit.png.
+        let one = plot_paths(Path::new("out/fit.png"), &[PathBuf::from("a/pwm1_vs_W.csv")]);
+        assert_eq!(one, [PathBuf::from("out/fit.png")]);
+        let logs = [PathBuf::from("a/pwm1_vs_W.csv"), PathBuf::from("a/pwm2_vs_W.csv"), PathBuf::from("b/pwm1_vs_W.csv")];
+        let paths = plot_paths(Path::new("out/fit.png"), &logs);
+        assert_eq!(
+            paths,
+            ["out/fit-pwm1_vs_W.png", "out/fit-pwm2_vs_W.png", "out/fit-pwm1_vs_W-2.png"].map(PathBuf::from),
+            "distinct even when two logs share a name"
+        );
+    }
 }

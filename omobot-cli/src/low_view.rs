@@ -38,7 +38,7 @@ pub struct LowViewArgs {
     /// YOLO class ids that mean "fallen" (the Kaggle set: 0; nowaylv: 1).
     #[arg(long, value_delimiter = ',', default_value = "0")]
     fall_classes: Vec<u32>,
-    /// Worker threads (0 = every core, at most 256); the output does not depend on the count.
+    /// Worker threads (0 = every core, at most 64); the output does not depend on the count.
     #[arg(long, default_value_t = 0)]
     jobs: usize,
 }

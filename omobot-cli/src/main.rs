@@ -14,6 +14,8 @@ mod patrol;
 mod plot;
 mod progress;
 mod robustness;
+mod sim_world;
+mod soak;
 mod train_mlp;
 mod trajectory;
 
@@ -45,6 +47,8 @@ enum Command {
     Robustness(robustness::RobustnessArgs),
     /// Patrol rounds on the built-in simulator (default world: the built-in home) or the robot.
     Patrol(patrol::PatrolArgs),
+    /// Seeded simulated rounds with injected faults: every round docked or alerted, no collision, no alert lost.
+    Soak(soak::SoakArgs),
     /// Synthetic copies of a labelled dataset as seen from the robot's 0.15 m camera.
     LowView(low_view::LowViewArgs),
     /// Send a test alert or retry the outbox.
@@ -63,6 +67,7 @@ fn main() -> std::process::ExitCode {
         Command::TrainMlp(args) => train_mlp::run(args),
         Command::Robustness(args) => robustness::run(args),
         Command::Patrol(args) => patrol::run(args),
+        Command::Soak(args) => soak::run(args),
         Command::LowView(args) => low_view::run(args),
         Command::Alert(cmd) => alert_cmd::run(cmd),
     };

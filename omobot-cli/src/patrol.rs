@@ -5,36 +5,23 @@
 
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
+use std::time::Duration;
 
-use anyhow::{Context, bail};
 use clap::Args;
-use omobot_eval::{ClassMap, Dataset, DatasetError, label_from_file_name};
+use omobot_alert::CourierEvent;
 use omobot_patrol::{
-    DetectorOptions, ImageBank, Landmarks, Patrol, PatrolRunner, RobotBackend, RoundReport, RoundSummary, RunnerConfig, RunnerOptions,
-    Schedule, World, WorldFiles,
+    DetectorOptions, Landmarks, Patrol, PatrolRunner, RobotBackend, RoundReport, RoundSummary, RunnerOptions, Schedule, World,
 };
 use omobot_vision::{BackendChoice, ClassifierKind, Pov};
 use plotters::prelude::*;
 
 use crate::plot::{finish, init_fonts, plot_err};
+use crate::sim_world::SimWorldArgs;
 
 #[derive(Args)]
 pub struct PatrolArgs {
-    /// ROS map_server YAML of the world (default: the built-in home).
-    #[arg(long)]
-    map: Option<PathBuf>,
-    /// Landmarks file (the robot's landmarks.json shape); needed with --map.
-    #[arg(long)]
-    landmarks: Option<PathBuf>,
-    /// People file: [{"name", "x", "y", "state": "upright" | "fallen"}].
-    #[arg(long)]
-    people: Option<PathBuf>,
-    /// Photos the simulated camera returns (a labelled dataset or a folder; default: assets/images).
-    #[arg(long)]
-    images: Option<PathBuf>,
-    /// Run configuration (TOML): backend, robot and camera YAML, serial ports, alerts.
-    #[arg(long)]
-    config: Option<PathBuf>,
+    #[command(flatten)]
+    world: SimWorldArgs,
     /// Landmarks to visit, comma-separated (default: the file's patrol order).
     #[arg(long, value_delimiter = ',')]
     order: Vec<String>,
@@ -74,55 +61,17 @@ pub struct PatrolArgs {
     /// SMTP server for alerts (default: .eml files in OUT/alerts).
     #[arg(long)]
     smtp_url: Option<String>,
+    /// Second alert folder, used when OUT/outbox cannot be written (default: ~/.local/state/omobot/outbox).
+    #[arg(long)]
+    fallback_outbox: Option<PathBuf>,
     /// Output folder.
     #[arg(long, default_value = "out/patrol")]
     out: PathBuf,
 }
 
-/// The simulator's photos: a labelled dataset, or a plain folder labelled by file name (`fall…`
-/// is fallen, anything else upright).
-fn image_bank(path: &Path) -> anyhow::Result<ImageBank> {
-    match Dataset::open(path, None, ClassMap::default()) {
-        Ok(ds) => Ok(ImageBank::from_labelled(ds.samples.into_iter().map(|s| (s.path, s.fallen)))),
-        Err(DatasetError::UnknownLayout(_)) => {
-            let files = omobot_vision::image_files(path).with_context(|| format!("reading {}", path.display()))?;
-            let bank = ImageBank::from_labelled(files.into_iter().map(|f| {
-                let fallen = f.file_name().and_then(|n| n.to_str()).and_then(label_from_file_name) == Some(true);
-                (f, fallen)
-            }));
-            if bank.is_empty() {
-                bail!("{} has no photos (JPEG or PNG)", path.display());
-            }
-            Ok(bank)
-        }
-        Err(e) => Err(e.into()),
-    }
-}
-
-/// Without --images: bus.jpg of the checkout's assets/images, found beside the models folder
-/// (zidane.jpg's close-up has a box wider than tall, which the paper's rule counts as a fall, so
-/// it is not an "upright" photo).
-fn default_images() -> anyhow::Result<ImageBank> {
-    let photo = omobot_vision::model_dirs()
-        .iter()
-        .filter_map(|d| d.parent().map(|p| p.join("assets/images/bus.jpg")))
-        .find(|p| p.is_file())
-        .context("no --images given and assets/images/bus.jpg not found; pass --images DIR")?;
-    Ok(ImageBank { upright: vec![photo], fallen: Vec::new() })
-}
-
 pub fn run(args: PatrolArgs) -> anyhow::Result<ExitCode> {
     let schedule = Schedule::new(args.rounds, args.every_min.map(|m| m * 60.0))?;
-    let config = match &args.config {
-        Some(p) => RunnerConfig::load(p)?,
-        None => RunnerConfig::default(),
-    };
-    let world = WorldFiles { map: args.map.clone(), landmarks: args.landmarks.clone(), people: args.people.clone() }.load()?;
-    let images = match &args.images {
-        Some(dir) => image_bank(dir).with_context(|| format!("images {}", dir.display()))?,
-        None if config.backend == omobot_patrol::BackendKind::Sim => default_images()?,
-        None => ImageBank::default(),
-    };
+    let (config, world, images) = args.world.load()?;
     let detector = DetectorOptions {
         model: args.model.clone(),
         backend: args.backend,
@@ -137,6 +86,7 @@ pub fn run(args: PatrolArgs) -> anyhow::Result<ExitCode> {
         start_soc: args.start_soc,
         alert_to: args.alert_to.clone(),
         smtp_url: args.smtp_url.clone(),
+        fallback_outbox: args.fallback_outbox.clone(),
         ..RunnerOptions::new(world, images, &args.out)
     };
     let mut runner = PatrolRunner::new(&config, options)?;
@@ -144,6 +94,17 @@ pub fn run(args: PatrolArgs) -> anyhow::Result<ExitCode> {
     let truth = SimTruth::of(&runner);
     let png = args.out.join("patrol.png");
     plot(runner.patrol(), &run.reports, &truth, &png)?;
+    // Give the alerts still being sent a moment, then say what is kept for later.
+    runner.wait_for_alerts(Duration::from_secs(30));
+    print_deliveries(&runner.deliveries());
+    let left = runner.finish(Duration::from_secs(5));
+    print_deliveries(&left.events);
+    for (dir, id) in &left.kept {
+        eprintln!("alert {id} kept in {} (sent by the next run or `omobot alert flush`)", dir.display());
+    }
+    for alert in &left.unsaved {
+        eprintln!("LOST: alert {} ({}) could be neither delivered nor written to any folder", alert.id, alert.kind.headline());
+    }
     println!(
         "{} round(s) in {:.0} s simulated, {:.1} s wall; {} collision(s); wrote {}/round-*.json and {}",
         run.completed,
@@ -171,11 +132,23 @@ fn print_round(s: &RoundSummary) {
     for (t, e) in &r.events {
         println!("  {t:>7.1} s  {e}");
     }
-    for (alert, queued) in &s.alerts {
-        println!("  alert: {} ({queued})", alert.kind.headline());
+    for (alert, raised) in &s.alerts {
+        match raised {
+            Ok(raised) if raised.is_degraded() => eprintln!("  ALERT {}: {raised}", alert.kind.headline()),
+            Ok(raised) => println!("  alert: {}: {raised}", alert.kind.headline()),
+            Err(why) => eprintln!("  ALERT NOT RAISED: {}: {why}", alert.kind.headline()),
+        }
     }
-    for (id, why) in &s.flush.failed {
-        eprintln!("  alert {id} not delivered yet: {why} (kept in the outbox)");
+    print_deliveries(&s.deliveries);
+}
+
+fn print_deliveries(events: &[CourierEvent]) {
+    for e in events {
+        match e {
+            CourierEvent::Delivered { id, via } => println!("  alert {id} delivered via {via}"),
+            CourierEvent::Failed { id, why, .. } => eprintln!("  alert {id} not delivered yet: {why} (kept, retried)"),
+            CourierEvent::Unreadable { path } => eprintln!("  unreadable outbox file {} (left in place)", path.display()),
+        }
     }
 }
 

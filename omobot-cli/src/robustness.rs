@@ -5,17 +5,18 @@
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
-use anyhow::{Context, bail};
+use anyhow::Context;
 use clap::Args;
 use omobot_eval::{PitchRow, RobustnessPlan, parse_coco, run_robustness, worker_count, write_csv};
 use omobot_vision::{BackendChoice, locate_model};
 use plotters::prelude::*;
 
 use crate::cli_args::parse_range;
+use crate::input_files::read_text;
 use crate::plot::{finish, init_fonts, plot_err};
 use crate::progress::BarProgress;
 
-/// The largest annotation file read, bytes.
+/// The largest annotation file read, bytes (256 MiB).
 const MAX_COCO_BYTES: u64 = 256 << 20;
 
 #[derive(Args)]
@@ -52,11 +53,7 @@ pub struct RobustnessArgs {
 
 pub fn run(args: RobustnessArgs) -> anyhow::Result<ExitCode> {
     let hfov = args.hfov_deg.map_or(omobot_core::OMOBOT_CAMERA_HFOV_RAD, f64::to_radians);
-    let meta = std::fs::metadata(&args.coco_json).with_context(|| format!("reading {}", args.coco_json.display()))?;
-    if !meta.is_file() || meta.len() > MAX_COCO_BYTES {
-        bail!("{} is not a regular file of at most {} MiB", args.coco_json.display(), MAX_COCO_BYTES >> 20);
-    }
-    let text = std::fs::read_to_string(&args.coco_json).with_context(|| format!("reading {}", args.coco_json.display()))?;
+    let text = read_text(&args.coco_json, "COCO annotations", MAX_COCO_BYTES)?;
     let images = parse_coco(&text).with_context(|| format!("parsing {}", args.coco_json.display()))?;
     let model = locate_model(args.model.as_deref())?;
     let plan = RobustnessPlan {

@@ -117,4 +117,18 @@ fn real_room_with_a_fallen_person_raises_a_fall_alert() {
     assert_eq!(alerts.len(), 1, "{alerts:?}");
     let eml = std::fs::read_to_string(&alerts[0]).unwrap();
     assert!(eml.contains("responder@example.org") && eml.contains("image/png"), "{eml}");
+    // Regression: the alert left when the fall was confirmed, from where it was seen — not from the
+    // dock after the drive back, with heading 0 and no verdicts.
+    let log: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.path().join("out/round-1.json")).unwrap()).unwrap();
+    let fall = &log["fall_alert"];
+    let (x, y) = (fall["position"]["x_m"].as_f64().unwrap(), fall["position"]["y_m"].as_f64().unwrap());
+    eprintln!("fall alert: {fall}");
+    let decisive = log["frames"].as_array().unwrap().iter().rev().find(|f| f["fallen"] == true).unwrap();
+    assert_eq!((decisive["pose"][0].as_f64().unwrap(), decisive["pose"][1].as_f64().unwrap()), (x, y), "{fall}");
+    assert_eq!(decisive["pose"][2].as_f64(), fall["position"]["theta_rad"].as_f64());
+    assert!(log["fall_alert_raised"].as_str().unwrap().contains("queued"), "{log}");
+    assert!(fall["persons"].as_array().unwrap().iter().any(|p| p["fallen"] == true), "{fall}");
+    let raised_at =
+        log["events"].as_array().unwrap().iter().find(|e| e[1].as_str().unwrap().starts_with("fall alert")).unwrap()[0].as_f64().unwrap();
+    assert!(log["ended_s"].as_f64().unwrap() - raised_at > 2.0, "raised at {raised_at} s, after the drive back");
 }

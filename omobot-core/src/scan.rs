@@ -67,6 +67,72 @@ pub fn range_bounds_in_fov(scan: &LaserScan, camera_yaw_rad: f64, hfov_rad: f64)
     bounds
 }
 
+/// The range of the scan along `bearing_rad` (sensor frame, counter-clockwise from x): the median
+/// of the valid returns within ±`half_width_rad` of it. `None` when no valid return is there.
+///
+/// ```
+/// use omobot_core::{LaserScan, range_along};
+/// let scan = LaserScan {
+///     angle_min_rad: -0.2,
+///     angle_increment_rad: 0.1,
+///     ranges_m: vec![5.0, 2.1, 2.0, 1.9, f64::NAN], // -0.2 … 0.2 rad
+///     range_min_m: 0.02,
+///     range_max_m: 12.0,
+/// };
+/// assert_eq!(range_along(&scan, 0.0, 0.15), Some(2.0));
+/// assert_eq!(range_along(&scan, 0.2, 0.01), None);
+/// ```
+pub fn range_along(scan: &LaserScan, bearing_rad: f64, half_width_rad: f64) -> Option<f64> {
+    if !(bearing_rad.is_finite() && half_width_rad.is_finite() && scan.angle_min_rad.is_finite() && scan.angle_increment_rad.is_finite()) {
+        return None;
+    }
+    let mut inside: Vec<f64> = scan
+        .ranges_m
+        .iter()
+        .enumerate()
+        .filter(|&(i, &r)| {
+            let angle = scan.angle_min_rad + scan.angle_increment_rad * i as f64;
+            r.is_finite()
+                && r >= scan.range_min_m
+                && r <= scan.range_max_m
+                && crate::angle::wrap_to_pi(angle - bearing_rad).abs() <= half_width_rad.abs()
+        })
+        .map(|(_, &r)| r)
+        .collect();
+    if inside.is_empty() {
+        return None;
+    }
+    inside.sort_by(f64::total_cmp);
+    Some(inside[inside.len() / 2])
+}
+
+/// Whether a scan looks like a real turn of a LiDAR: at least a tenth of its rays have valid
+/// returns, and neighbouring valid returns mostly agree (median jump at most `max_median_jump_m`).
+/// A corrupted turn — random ranges — fails the second test; a real one, whose neighbours lie
+/// on the same surfaces, passes it.
+///
+/// ```
+/// use omobot_core::{LaserScan, scan_is_plausible};
+/// let wall = LaserScan { angle_min_rad: -0.5, angle_increment_rad: 0.01, ranges_m: (0..100).map(|i| 2.0 + 0.002 * i as f64).collect(), range_min_m: 0.02, range_max_m: 12.0 };
+/// assert!(scan_is_plausible(&wall, 0.3));
+/// let noise = LaserScan { ranges_m: (0..100).map(|i| if i % 2 == 0 { 1.0 } else { 9.0 }).collect(), ..wall };
+/// assert!(!scan_is_plausible(&noise, 0.3));
+/// ```
+pub fn scan_is_plausible(scan: &LaserScan, max_median_jump_m: f64) -> bool {
+    let valid = |r: f64| r.is_finite() && r >= scan.range_min_m && r <= scan.range_max_m;
+    let n_valid = scan.ranges_m.iter().filter(|r| valid(**r)).count();
+    if scan.ranges_m.is_empty() || n_valid * 10 < scan.ranges_m.len() {
+        return false;
+    }
+    let mut jumps: Vec<f64> = scan.ranges_m.windows(2).filter(|w| valid(w[0]) && valid(w[1])).map(|w| (w[0] - w[1]).abs()).collect();
+    if jumps.is_empty() {
+        return false;
+    }
+    let mid = jumps.len() / 2;
+    let (_, median, _) = jumps.select_nth_unstable_by(mid, f64::total_cmp);
+    *median <= max_median_jump_m
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -23,6 +23,11 @@ use serde::{Deserialize, Serialize};
 use crate::camera::PinholeCamera;
 use crate::homography::{Homography, plane_induced_homography};
 
+/// The most views one frame may be warped to ([`sample_views`] refuses more): each view costs a
+/// pose-model run, so this bounds the work and memory of one frame (`--samples 10000` once asked
+/// for 49 GB).
+pub const MAX_VIEWS: usize = 64;
+
 /// Errors from building viewpoint homographies.
 #[derive(Debug, thiserror::Error)]
 pub enum ViewpointError {
@@ -37,6 +42,14 @@ pub enum ViewpointError {
     /// Zero samples were requested.
     #[error("at least one view must be sampled")]
     NoSamples,
+    /// More views than [`MAX_VIEWS`] were requested.
+    #[error("{count} views per frame requested; the bound is {max} views")]
+    TooManyViews {
+        /// Views requested.
+        count: usize,
+        /// The bound ([`MAX_VIEWS`]).
+        max: usize,
+    },
     /// A camera height of the configuration is not finite.
     #[error("viewpoint configuration: camera heights must be finite (robot {robot_m} m, virtual {virtual_m} m)")]
     NonFiniteHeights {
@@ -187,8 +200,8 @@ pub fn viewpoint_homography(
     Ok(ViewSample { distance_m, pitch_rad, homography: h })
 }
 
-/// `count` views for plane distances spread evenly over [`min_m`, `max_m`] (both ends included;
-/// one sample takes the midpoint). The paper takes the range from the LiDAR (see
+/// `count` views (1..=[`MAX_VIEWS`]) for plane distances spread evenly over [`min_m`, `max_m`]
+/// (both ends included; one sample takes the midpoint). The paper takes the range from the LiDAR (see
 /// [`crate::range_bounds_in_fov`]).
 ///
 /// ```
@@ -211,6 +224,9 @@ pub fn sample_views(
     }
     if count == 0 {
         return Err(ViewpointError::NoSamples);
+    }
+    if count > MAX_VIEWS {
+        return Err(ViewpointError::TooManyViews { count, max: MAX_VIEWS });
     }
     (0..count)
         .map(|i| {
@@ -350,6 +366,11 @@ mod tests {
         assert!(matches!(sample_views(&c, &c, &cfg, 3.0, 1.0, 5), Err(ViewpointError::BadRange { .. })));
         assert!(matches!(sample_views(&c, &c, &cfg, f64::NAN, 1.0, 5), Err(ViewpointError::BadRange { .. })));
         assert!(matches!(sample_views(&c, &c, &cfg, 1.0, 2.0, 0), Err(ViewpointError::NoSamples)));
+        // Regression (#13): 10 000 samples were warped and allocated (49 GB) before anything failed.
+        let e = sample_views(&c, &c, &cfg, 1.0, 2.0, 10_000).unwrap_err();
+        assert!(matches!(e, ViewpointError::TooManyViews { count: 10_000, max: MAX_VIEWS }));
+        assert!(e.to_string().contains("10000 views") && e.to_string().contains("64 views"), "{e}");
+        assert_eq!(sample_views(&c, &c, &cfg, 1.0, 2.0, MAX_VIEWS).unwrap().len(), MAX_VIEWS);
         let nan_height = ViewpointConfig { robot_camera_height_m: f64::NAN, ..ViewpointConfig::default() };
         assert!(matches!(sample_views(&c, &c, &nan_height, 1.0, 2.0, 2), Err(ViewpointError::NonFiniteHeights { .. })));
         let nan_pitch = ViewpointConfig { virtual_pitch: VirtualPitch::Fixed { pitch_rad: f64::NAN }, ..ViewpointConfig::default() };

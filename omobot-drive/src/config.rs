@@ -10,13 +10,15 @@ use crate::motor_model::WheelMotorModels;
 /// Errors reading a robot configuration.
 #[derive(Debug, thiserror::Error)]
 pub enum ConfigError {
-    /// The file could not be read.
+    /// The file could not be read: missing, not a regular file, larger than
+    /// [`omobot_core::MAX_CONFIG_FILE_BYTES`] or not UTF-8 text.
     #[error("cannot read {path}")]
     Io {
         /// File.
         path: PathBuf,
         /// What failed.
-        source: std::io::Error,
+        #[source]
+        source: omobot_core::FileError,
     },
     /// Not YAML, or a required key is missing or mistyped.
     #[error("robot config YAML")]
@@ -211,9 +213,11 @@ impl RobotConfig {
         })
     }
 
-    /// Reads and parses an `omobot.yaml` file ([`Self::from_omobot_yaml`]).
+    /// Reads and parses an `omobot.yaml` file ([`Self::from_omobot_yaml`]), a regular file of at
+    /// most [`omobot_core::MAX_CONFIG_FILE_BYTES`].
     pub fn read(path: &Path) -> Result<Self, ConfigError> {
-        let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Io { path: path.to_path_buf(), source })?;
+        let text = omobot_core::read_bounded_text(path, omobot_core::MAX_CONFIG_FILE_BYTES)
+            .map_err(|source| ConfigError::Io { path: path.to_path_buf(), source })?;
         Self::from_omobot_yaml(&text)
     }
 }
@@ -308,12 +312,15 @@ mod tests {
     #[test]
     fn read_names_a_missing_file() {
         let e = RobotConfig::read(Path::new("/nonexistent/omobot.yaml")).unwrap_err();
-        assert!(matches!(&e, ConfigError::Io { source, .. } if source.kind() == std::io::ErrorKind::NotFound));
+        assert!(matches!(&e, ConfigError::Io { source: omobot_core::FileError::Io(io), .. } if io.kind() == std::io::ErrorKind::NotFound));
         assert!(e.to_string().contains("/nonexistent/omobot.yaml"));
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("omobot.yaml");
         std::fs::write(&path, SHAPE).unwrap();
         assert_eq!(RobotConfig::read(&path).unwrap().geometry, MecanumGeometry::default());
+        // Regression (#13): omobot.yaml was read whole, whatever it was (/dev/zero never ends).
+        let e = RobotConfig::read(dir.path()).unwrap_err();
+        assert!(matches!(&e, ConfigError::Io { source: omobot_core::FileError::NotRegular { .. }, .. }), "{e:?}");
     }
 
     #[test]

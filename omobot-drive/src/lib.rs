@@ -29,7 +29,7 @@ pub use experiment::{
     MAX_CIRCLE_NOISE, MAX_CIRCLE_RADIUS_M, MAX_CIRCLE_SPEED_M_S, MAX_CIRCLE_STEPS,
 };
 pub use kinematics::{BodyTwist, MecanumGeometry, WheelSpeeds};
-pub use motor_log::{LineFault, LogError, MotorLog, MotorSample};
+pub use motor_log::{LineFault, LogError, MAX_MOTOR_LOG_BYTES, MotorLog, MotorSample};
 pub use motor_model::{DEAD_BAND_PWM, Direction, FitError, HyperbolaFit, MAX_PWM, ModelForm, MotorModel, WHEEL_NAMES, WheelMotorModels};
 pub use odometry::Pose2;
 pub use sim::{DriveSim, MeasuredCurve};

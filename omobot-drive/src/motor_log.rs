@@ -69,24 +69,21 @@ pub enum LineFault {
     PwmOutOfRange,
 }
 
+/// The largest motor log read, bytes (16 MiB: about 500 000 rows, 1.5 h at 100 Hz).
+pub const MAX_MOTOR_LOG_BYTES: u64 = 16 << 20;
+
 /// Errors reading a log.
 #[derive(Debug, thiserror::Error)]
 pub enum LogError {
-    /// The file could not be read.
-    #[error("{path}")]
+    /// The file could not be read: missing, not a regular file, larger than
+    /// [`MAX_MOTOR_LOG_BYTES`] or not UTF-8 text.
+    #[error("reading motor log {path}")]
     Io {
         /// File.
         path: PathBuf,
         /// What failed.
-        source: std::io::Error,
-    },
-    /// The file is not UTF-8 text.
-    #[error("{path}: not UTF-8 text")]
-    NotUtf8 {
-        /// File.
-        path: PathBuf,
-        /// Where the bytes stop being UTF-8.
-        source: std::string::FromUtf8Error,
+        #[source]
+        source: omobot_core::FileError,
     },
     /// A line is malformed.
     #[error("{path}:{line}: {fault}")]
@@ -107,10 +104,10 @@ pub enum LogError {
 }
 
 impl MotorLog {
-    /// Reads a log file.
+    /// Reads a log file (a regular file of at most [`MAX_MOTOR_LOG_BYTES`]).
     pub fn read(path: &Path) -> Result<Self, LogError> {
-        let bytes = std::fs::read(path).map_err(|source| LogError::Io { path: path.to_path_buf(), source })?;
-        let text = String::from_utf8(bytes).map_err(|source| LogError::NotUtf8 { path: path.to_path_buf(), source })?;
+        let text = omobot_core::read_bounded_text(path, MAX_MOTOR_LOG_BYTES)
+            .map_err(|source| LogError::Io { path: path.to_path_buf(), source })?;
         Self::parse(&text, path)
     }
 
@@ -198,7 +195,25 @@ mod tests {
         assert!(matches!(fault, LineFault::NotANumber { column: 3, .. }));
         assert!(std::error::Error::source(fault).is_some());
         let missing = MotorLog::read(Path::new("/nonexistent/omobot/log.csv")).unwrap_err();
-        assert!(matches!(&missing, LogError::Io { source, .. } if source.kind() == std::io::ErrorKind::NotFound));
+        assert!(
+            matches!(&missing, LogError::Io { source: omobot_core::FileError::Io(io), .. } if io.kind() == std::io::ErrorKind::NotFound)
+        );
+    }
+
+    #[test]
+    fn logs_are_read_with_a_bound() {
+        // Regression (#13): logs were read whole whatever their size or kind (a FIFO blocked).
+        let dir = tempfile::tempdir().unwrap();
+        let e = MotorLog::read(dir.path()).unwrap_err();
+        assert!(matches!(&e, LogError::Io { source: omobot_core::FileError::NotRegular { kind: "directory" }, .. }), "{e:?}");
+        let big = dir.path().join("big.csv");
+        std::fs::File::create(&big).unwrap().set_len(MAX_MOTOR_LOG_BYTES + 1).unwrap();
+        let e = MotorLog::read(&big).unwrap_err();
+        assert!(matches!(&e, LogError::Io { source: omobot_core::FileError::TooLarge { .. }, .. }), "{e:?}");
+        assert!(std::error::Error::source(&e).unwrap().to_string().contains("16 MiB"));
+        let latin1 = dir.path().join("latin1.csv");
+        std::fs::write(&latin1, b"100,1,2,3,4\n\xe9\n").unwrap();
+        assert!(matches!(MotorLog::read(&latin1), Err(LogError::Io { source: omobot_core::FileError::NotUtf8(_), .. })));
     }
 
     proptest! {

@@ -15,7 +15,7 @@
 //! Problems (a malformed row or label line, a missing file) are collected in
 //! [`Dataset::problems`] with their place; the rest of the dataset still loads.
 
-use std::collections::HashMap;
+use std::collections::{HashMap, HashSet};
 use std::path::{Path, PathBuf};
 
 use omobot_core::BoxXyxy;
@@ -46,7 +46,23 @@ pub enum DatasetError {
     /// The dataset has no images.
     #[error("{0}: no images found")]
     Empty(PathBuf),
+    /// A manifest could not be read (missing, not a regular file, over [`MAX_MANIFEST_BYTES`],
+    /// not UTF-8).
+    #[error("cannot read dataset manifest {}", path.display())]
+    Read {
+        /// The manifest.
+        path: PathBuf,
+        /// Why.
+        #[source]
+        source: omobot_core::FileError,
+    },
 }
+
+/// The largest CSV manifest (`image_labels.csv`, `labels.csv`, a `.csv` dataset) read, bytes (64 MiB).
+pub const MAX_MANIFEST_BYTES: u64 = 64 << 20;
+
+/// The largest YOLO label file read, bytes (1 MiB: some 25 000 boxes).
+pub const MAX_LABEL_FILE_BYTES: u64 = 1 << 20;
 
 /// The three layouts.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -80,6 +96,22 @@ impl ClassMap {
     /// Whether a class id means "fallen".
     pub fn is_fall(&self, class_id: u32) -> bool {
         self.fall_classes.contains(&class_id)
+    }
+
+    /// Whether a class id is one of the named classes (or a fall class).
+    ///
+    /// ```
+    /// use omobot_eval::ClassMap;
+    /// let classes = ClassMap::default(); // 0 fall, 1 walking, 2 sitting
+    /// assert!(classes.is_known(2) && !classes.is_known(7));
+    /// ```
+    pub fn is_known(&self, class_id: u32) -> bool {
+        usize::try_from(class_id).is_ok_and(|i| i < self.names.len()) || self.is_fall(class_id)
+    }
+
+    /// The names by id, for messages: `0 fall, 1 walking, 2 sitting`.
+    fn describe(&self) -> String {
+        self.names.iter().enumerate().map(|(i, n)| format!("{i} {n}")).collect::<Vec<_>>().join(", ")
     }
 }
 
@@ -258,7 +290,9 @@ struct CsvTable {
 
 impl CsvTable {
     fn read(path: &Path, problems: &mut Vec<DatasetProblem>) -> Result<Self, DatasetError> {
-        let mut reader = csv::ReaderBuilder::new().flexible(true).from_path(path).map_err(|e| unreadable(path, e))?;
+        let text = omobot_core::read_bounded(path, MAX_MANIFEST_BYTES)
+            .map_err(|source| DatasetError::Read { path: path.to_path_buf(), source })?;
+        let mut reader = csv::ReaderBuilder::new().flexible(true).from_reader(text.as_slice());
         let headers = reader.headers().map_err(|e| unreadable(path, e))?.iter().map(|h| h.trim().to_ascii_lowercase()).collect();
         let mut rows = Vec::new();
         for (i, rec) in reader.records().enumerate() {
@@ -348,19 +382,85 @@ pub fn detect_format(path: &Path) -> Option<DatasetFormat> {
     ["manifest.csv", "image_labels.csv", "labels.csv"].iter().any(|n| path.join(n).is_file()).then_some(DatasetFormat::Csv)
 }
 
-/// Reads a YOLO label file; its bad lines, or its absence, become problems.
-fn read_boxes(path: &Path, problems: &mut Vec<DatasetProblem>) -> Option<Vec<LabelledBox>> {
-    match std::fs::read_to_string(path) {
+/// Reads a YOLO label file (at most [`MAX_LABEL_FILE_BYTES`]); its bad lines, boxes of classes
+/// outside `classes`, or its absence, become problems (such boxes are left out).
+fn read_boxes(path: &Path, classes: &ClassMap, problems: &mut Vec<DatasetProblem>) -> Option<Vec<LabelledBox>> {
+    match omobot_core::read_bounded_text(path, MAX_LABEL_FILE_BYTES) {
         Ok(text) => {
-            let (b, p) = parse_yolo_labels(&text, &path.display().to_string());
+            let place = path.display().to_string();
+            let (b, p) = parse_yolo_labels(&text, &place);
             problems.extend(p);
-            Some(b)
+            let (known, unknown): (Vec<LabelledBox>, Vec<LabelledBox>) = b.into_iter().partition(|b| classes.is_known(b.class_id));
+            for b in unknown {
+                problems.push(DatasetProblem {
+                    place: place.clone(),
+                    message: format!("box of class {} is outside the named classes ({}); left out", b.class_id, classes.describe()),
+                });
+            }
+            Some(known)
         }
         Err(e) => {
-            problems.push(DatasetProblem { place: path.display().to_string(), message: format!("cannot read label file: {e}") });
+            problems.push(DatasetProblem {
+                place: path.display().to_string(),
+                message: format!("cannot read label file: {}", crate::evaluate::error_chain(&e)),
+            });
             None
         }
     }
+}
+
+/// One manifest row's label for an image, with its line, for finding conflicting rows.
+struct ManifestLabel {
+    line: usize,
+    fallen: Option<bool>,
+}
+
+/// Keeps the first row of each image; a later row of the same image with another label makes the
+/// image's label a conflict (`None` in the result, and a problem), a later row with the same label
+/// is a duplicate (a problem; it is not counted twice).
+fn first_rows_without_conflicts<K: std::hash::Hash + Eq>(
+    rows: impl IntoIterator<Item = (K, ManifestLabel)>,
+    csv_path: &Path,
+    problems: &mut Vec<DatasetProblem>,
+) -> HashMap<K, Option<usize>> {
+    let mut first: HashMap<K, ManifestLabel> = HashMap::new();
+    let mut conflicted: HashSet<K> = HashSet::new();
+    for (key, row) in rows {
+        let place = format!("{}:{}", csv_path.display(), row.line);
+        match first.get(&key) {
+            None => {
+                first.insert(key, row);
+            }
+            Some(earlier) if earlier.fallen == row.fallen => {
+                problems
+                    .push(DatasetProblem { place, message: format!("duplicate of line {} (same image and label); ignored", earlier.line) });
+            }
+            Some(earlier) => {
+                let word = |f: Option<bool>| match f {
+                    Some(true) => "fall",
+                    Some(false) => "not-fall",
+                    None => "no label",
+                };
+                problems.push(DatasetProblem {
+                    place,
+                    message: format!(
+                        "conflicts with line {}: the same image labelled {} there and {} here; the image is left out",
+                        earlier.line,
+                        word(earlier.fallen),
+                        word(row.fallen)
+                    ),
+                });
+                conflicted.insert(key);
+            }
+        }
+    }
+    first
+        .into_iter()
+        .map(|(k, row)| {
+            let line = (!conflicted.contains(&k)).then_some(row.line);
+            (k, line)
+        })
+        .collect()
 }
 
 fn load_folders(root: &Path, classes: ClassMap) -> Result<Dataset, DatasetError> {
@@ -383,11 +483,14 @@ fn load_yolo(root: &Path, classes: ClassMap) -> Result<Dataset, DatasetError> {
     let mut problems = Vec::new();
     // Optional labels CSV beside the folders (or at the root given).
     let mut csv_rows: HashMap<String, (Option<bool>, Option<String>)> = HashMap::new();
+    // Images whose rows disagree on the label: left out of the dataset.
+    let mut conflicting: Vec<String> = Vec::new();
     let csv_path = [root, yroot.as_path()].iter().flat_map(|d| ["image_labels.csv", "labels.csv"].map(|n| d.join(n))).find(|p| p.is_file());
     if let Some(csv_path) = &csv_path {
         let table = CsvTable::read(csv_path, &mut problems)?;
         let cols = csv_columns(&table, csv_path)?;
         let base = csv_path.parent().unwrap_or(root);
+        let mut parsed: Vec<(String, usize, Option<bool>, Option<String>)> = Vec::new();
         for (line, row) in &table.rows {
             let Some(image) = row.get(cols.image) else {
                 problems.push(DatasetProblem { place: format!("{}:{line}", csv_path.display()), message: "row has no image field".into() });
@@ -395,8 +498,21 @@ fn load_yolo(root: &Path, classes: ClassMap) -> Result<Dataset, DatasetError> {
             };
             let label = row.get(cols.label).and_then(|l| parse_label(l));
             let group = cols.group.and_then(|g| row.get(g)).filter(|g| !g.trim().is_empty()).cloned();
-            let key = relative_name(&base.join(image), &yroot);
-            csv_rows.insert(key, (label, group));
+            parsed.push((relative_name(&base.join(image), &yroot), *line, label, group));
+        }
+        let kept = first_rows_without_conflicts(
+            parsed.iter().map(|(key, line, fallen, _)| (key.clone(), ManifestLabel { line: *line, fallen: *fallen })),
+            csv_path,
+            &mut problems,
+        );
+        for (key, line, label, group) in parsed {
+            match kept.get(&key) {
+                Some(Some(first)) if *first == line => {
+                    csv_rows.insert(key, (label, group));
+                }
+                Some(None) if !conflicting.contains(&key) => conflicting.push(key),
+                _ => {}
+            }
         }
     }
     let images_dir = yroot.join("images");
@@ -404,8 +520,11 @@ fn load_yolo(root: &Path, classes: ClassMap) -> Result<Dataset, DatasetError> {
     for path in images_under(&images_dir)? {
         let inner = path.strip_prefix(&images_dir).unwrap_or(&path).with_extension("txt");
         let label_path = yroot.join("labels").join(inner);
-        let boxes = read_boxes(&label_path, &mut problems);
         let name = relative_name(&path, &yroot);
+        if conflicting.contains(&name) {
+            continue;
+        }
+        let boxes = read_boxes(&label_path, &classes, &mut problems);
         let (csv_label, group) = csv_rows.get(&name).cloned().unwrap_or((None, None));
         let file_name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
         let fallen = csv_label
@@ -435,7 +554,7 @@ fn load_csv(path: &Path, classes: ClassMap) -> Result<Dataset, DatasetError> {
     let mut problems = Vec::new();
     let table = CsvTable::read(&csv_path, &mut problems)?;
     let cols = csv_columns(&table, &csv_path)?;
-    let mut samples = Vec::new();
+    let mut labelled = Vec::new();
     for (line, row) in &table.rows {
         let place = format!("{}:{line}", csv_path.display());
         let (Some(image), Some(label)) = (row.get(cols.image), row.get(cols.label)) else {
@@ -446,14 +565,27 @@ fn load_csv(path: &Path, classes: ClassMap) -> Result<Dataset, DatasetError> {
             problems.push(DatasetProblem { place, message: format!("label `{label}` is not fall / not-fall") });
             continue;
         };
-        let image_path = base.join(image.trim());
+        labelled.push((*line, row, image.trim().to_string(), fallen));
+    }
+    let kept = first_rows_without_conflicts(
+        labelled.iter().map(|(line, _, image, fallen)| (image.replace('\\', "/"), ManifestLabel { line: *line, fallen: Some(*fallen) })),
+        &csv_path,
+        &mut problems,
+    );
+    let mut samples = Vec::new();
+    for (line, row, image, fallen) in labelled {
+        let name = image.replace('\\', "/");
+        if kept.get(&name) != Some(&Some(line)) {
+            continue;
+        }
+        let image_path = base.join(&image);
         let boxes = cols
             .label_file
             .and_then(|c| row.get(c))
             .filter(|f| !f.trim().is_empty())
-            .and_then(|f| read_boxes(&base.join(f.trim()), &mut problems));
+            .and_then(|f| read_boxes(&base.join(f.trim()), &classes, &mut problems));
         let group = cols.group.and_then(|g| row.get(g)).filter(|g| !g.trim().is_empty()).cloned();
-        samples.push(Sample { name: image.trim().replace('\\', "/"), path: image_path, fallen, group, boxes });
+        samples.push(Sample { name, path: image_path, fallen, group, boxes });
     }
     Ok(Dataset { root: csv_path, format: DatasetFormat::Csv, classes, samples, problems })
 }
@@ -470,6 +602,69 @@ mod tests {
         assert_eq!(b.len(), 2);
         assert_eq!(p.len(), 3);
         assert_eq!(p[0].place, "f.txt:2");
+    }
+
+    fn touch(path: &Path, text: &str) {
+        std::fs::create_dir_all(path.parent().unwrap()).unwrap();
+        std::fs::write(path, text).unwrap();
+    }
+
+    #[test]
+    fn unknown_class_ids_are_reported_not_counted() {
+        // Regression (#13): a box of class 7 (no such class) was counted like any other.
+        let dir = tempfile::tempdir().unwrap();
+        let root = dir.path();
+        touch(&root.join("images/a.png"), "");
+        touch(&root.join("labels/a.txt"), "7 0.5 0.5 0.2 0.4\n1 0.5 0.5 0.2 0.4\n");
+        let ds = Dataset::open(root, Some(DatasetFormat::Yolo), ClassMap::default()).unwrap();
+        assert_eq!(ds.samples[0].boxes.as_ref().unwrap().len(), 1, "the class-7 box is left out");
+        assert_eq!(ds.problems.len(), 1, "{:?}", ds.problems);
+        assert!(ds.problems[0].message.contains("class 7") && ds.problems[0].message.contains("0 fall, 1 walking, 2 sitting"));
+        // A class named only as a fall class (--fall-classes 3) is known.
+        let three = ClassMap { fall_classes: vec![0, 3], ..ClassMap::default() };
+        assert!(three.is_known(3) && !three.is_known(4));
+    }
+
+    #[test]
+    fn conflicting_manifest_rows_leave_the_image_out() {
+        // Regression (#13): two rows giving one image different labels both passed (the last won).
+        let dir = tempfile::tempdir().unwrap();
+        let root = dir.path();
+        for name in ["a", "b", "c"] {
+            touch(&root.join(format!("images/{name}.png")), "");
+            touch(&root.join(format!("labels/{name}.txt")), "");
+        }
+        touch(
+            &root.join("image_labels.csv"),
+            "image,label\nimages/a.png,fall\nimages/b.png,fall\nimages/a.png,not-fall\nimages/b.png,fall\nimages/c.png,not-fall\n",
+        );
+        let ds = Dataset::open(root, Some(DatasetFormat::Yolo), ClassMap::default()).unwrap();
+        let names: Vec<&str> = ds.samples.iter().map(|s| s.name.as_str()).collect();
+        assert_eq!(names, ["images/b.png", "images/c.png"], "{:?}", ds.problems);
+        assert!(ds.problems.iter().any(|p| p.place.ends_with("image_labels.csv:4") && p.message.contains("conflicts with line 2")));
+        assert!(ds.problems.iter().any(|p| p.place.ends_with("image_labels.csv:5") && p.message.contains("duplicate of line 3")));
+        // The same in a CSV dataset: a conflict leaves the image out, a duplicate is counted once.
+        let csv = root.join("manifest.csv");
+        touch(&csv, "image,label\nimages/a.png,fall\nimages/a.png,no\nimages/b.png,yes\nimages/b.png,fall\n");
+        let ds = Dataset::open(&csv, None, ClassMap::default()).unwrap();
+        assert_eq!(ds.samples.len(), 1);
+        assert_eq!(ds.samples[0].name, "images/b.png");
+        assert_eq!(ds.problems.len(), 2, "{:?}", ds.problems);
+    }
+
+    #[test]
+    fn manifests_and_label_files_are_read_with_a_bound() {
+        let dir = tempfile::tempdir().unwrap();
+        let csv = dir.path().join("big.csv");
+        std::fs::File::create(&csv).unwrap().set_len(MAX_MANIFEST_BYTES + 1).unwrap();
+        let e = Dataset::open(&csv, Some(DatasetFormat::Csv), ClassMap::default()).unwrap_err();
+        assert!(matches!(&e, DatasetError::Read { source: omobot_core::FileError::TooLarge { .. }, .. }), "{e:?}");
+        assert!(crate::evaluate::error_chain(&e).contains("64 MiB"), "{e}");
+        let root = dir.path().join("yolo");
+        touch(&root.join("images/fall1.png"), "");
+        std::fs::create_dir_all(root.join("labels/fall1.txt")).unwrap();
+        let ds = Dataset::open(&root, Some(DatasetFormat::Yolo), ClassMap::default()).unwrap();
+        assert!(ds.problems[0].message.contains("not a regular file"), "{:?}", ds.problems);
     }
 
     proptest! {

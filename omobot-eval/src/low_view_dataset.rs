@@ -377,15 +377,18 @@ impl LowViewWriter {
         let (image_rel, label_rel) =
             plan.image.clone().map_err(|(output, other)| LowViewError::NameClash { image: sample.name.clone(), output, other })?;
         let too_large = |width: u32, height: u32| u64::from(width) * u64::from(height) > MAX_LOW_VIEW_PIXELS;
-        if let Ok((width, height)) = image::ImageReader::open(&sample.path)
-            .and_then(|r| r.with_guessed_format())
+        // Read once (bounded, regular files only), the size checked on the header before decoding.
+        let path = &sample.path;
+        let bytes = omobot_vision::read_image_file(path)?;
+        if let Ok((width, height)) = image::ImageReader::new(std::io::Cursor::new(bytes.as_slice()))
+            .with_guessed_format()
             .map_err(image::ImageError::from)
             .and_then(|r| r.into_dimensions())
             && too_large(width, height)
         {
             return Err(LowViewError::TooLarge { path: sample.path.clone(), width, height });
         }
-        let photo = omobot_vision::load_rgb(&sample.path)?;
+        let photo = omobot_vision::decode_rgb(&bytes).map_err(|source| VisionError::ImageDecode { path: path.clone(), source })?;
         let (width, height) = photo.dimensions();
         if too_large(width, height) {
             return Err(LowViewError::TooLarge { path: sample.path.clone(), width, height });

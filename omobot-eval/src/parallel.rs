@@ -7,8 +7,8 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 
 use crate::progress::Progress;
 
-/// The most worker threads a run may use.
-pub const MAX_WORKERS: usize = 256;
+/// The most worker threads a run may use (each holds its own loaded pose model, some 100 MB).
+pub const MAX_WORKERS: usize = 64;
 
 /// Errors of the worker pool itself (a worker's own error is passed through as `E`).
 #[derive(Debug, thiserror::Error)]
@@ -17,7 +17,7 @@ pub enum ParallelError<E: std::error::Error + 'static> {
     #[error(transparent)]
     Init(E),
     /// More workers than [`MAX_WORKERS`] were asked for.
-    #[error("{0} worker threads requested; the bound is 1..={MAX_WORKERS} (0 = every core)")]
+    #[error("{0} worker threads requested; the bound is 1..={MAX_WORKERS} workers (0 = every core)")]
     TooManyWorkers(usize),
     /// A worker thread panicked.
     #[error("a worker thread panicked")]
@@ -107,7 +107,11 @@ mod tests {
         let r = parallel_map(3, 2, &NoProgress, || Err::<(), _>(InitFailed), |_, i| i);
         assert!(matches!(r, Err(ParallelError::Init(_))));
         let e = worker_count::<InitFailed>(1_000_000).unwrap_err().to_string();
-        assert!(e.contains("1000000") && e.contains("256"), "{e}");
+        assert!(e.contains("1000000") && e.contains("64"), "{e}");
         assert!(worker_count::<InitFailed>(0).unwrap() >= 1);
+        // Regression (#13): `--jobs` was unbounded (each worker loads its own model).
+        assert_eq!(MAX_WORKERS, 64);
+        assert!(worker_count::<InitFailed>(MAX_WORKERS + 1).is_err());
+        assert_eq!(worker_count::<InitFailed>(MAX_WORKERS).unwrap(), MAX_WORKERS);
     }
 }

@@ -200,6 +200,9 @@ pub struct MissionConfig {
     pub round_start_settle_s: f64,
     /// Where frames with persons are written (annotated PNG), if anywhere.
     pub frames_dir: Option<PathBuf>,
+    /// The camera's calibration, for placing seen persons on the map (`None`: the Omobot camera's
+    /// field of view).
+    pub camera: Option<omobot_core::PinholeCamera>,
 }
 
 impl MissionConfig {
@@ -218,6 +221,7 @@ impl MissionConfig {
             dock: DockConfig::default(),
             round_start_settle_s: 0.3,
             frames_dir: None,
+            camera: None,
         }
     }
 }

@@ -2,10 +2,6 @@
 //! sideways, then repeated frames, until `votes_needed` views agree (a fall is raised only when
 //! that many views say so).
 
-use std::path::PathBuf;
-
-use image::RgbImage;
-
 use crate::backend::RobotBackend;
 use crate::config::ConfirmConfig;
 use crate::mission::MissionError;
@@ -17,22 +13,22 @@ use crate::round_log::RoundLog;
 pub(crate) struct Confirmation {
     /// Whether enough views said fallen.
     pub(crate) fallen: bool,
-    /// The last frame judged fallen: its annotated file, photo and annotated image.
-    pub(crate) decisive: Option<(Option<PathBuf>, Option<PathBuf>, Option<RgbImage>)>,
+    /// The last frame judged fallen (the decisive one when the views said fallen).
+    pub(crate) decisive: Option<Observation>,
 }
 
 #[derive(Default)]
 struct Votes {
     fallen: usize,
     upright: usize,
-    last_fallen: Option<(Option<PathBuf>, Option<PathBuf>, Option<RgbImage>)>,
+    last_fallen: Option<Observation>,
 }
 
 impl Votes {
     fn add(&mut self, fallen: bool, seen: Observation) {
         if fallen {
             self.fallen += 1;
-            self.last_fallen = Some((seen.record.annotated, seen.record.source, seen.annotated));
+            self.last_fallen = Some(seen);
         } else {
             self.upright += 1;
         }

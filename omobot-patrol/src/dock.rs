@@ -10,20 +10,22 @@ use crate::navigator::{NavOutcome, Navigator};
 use crate::robot::Robot;
 use crate::round_log::RoundLog;
 
-/// Drives to `dock` and charges (bounded by `max_charge_s`); an unreachable dock is logged.
+/// Drives to `dock` and charges (bounded by `max_charge_s`); an unreachable dock is logged and
+/// returned (the robot is stranded: a human should know).
 pub(crate) fn dock_and_charge<B: RobotBackend>(
     robot: &mut Robot<B>,
     navigator: &mut Navigator,
     log: &mut RoundLog,
     dock: Option<Pose2>,
     config: &DockConfig,
-) -> Result<(), MissionError> {
+) -> Result<Option<String>, MissionError> {
     let Some(dock) = dock else { return Err(MissionError::NoDock) };
     match navigator.go_to(robot, log, dock, true, None)? {
         NavOutcome::Arrived | NavOutcome::BatteryLow => {}
         NavOutcome::Unreachable(why) => {
-            log.event(robot.time_s(), format!("dock unreachable: {why}"));
-            return Ok(());
+            let why = format!("could not reach the dock to charge: {why}");
+            log.event(robot.time_s(), why.clone());
+            return Ok(Some(why));
         }
     }
     let start = robot.time_s();
@@ -37,18 +39,21 @@ pub(crate) fn dock_and_charge<B: RobotBackend>(
     let charged = robot.time_s() - start;
     log.event(robot.time_s(), format!("charged for {charged:.0} s to {:.2} V", robot.voltage_v()));
     log.charged(charged);
-    Ok(())
+    Ok(None)
 }
 
-/// Drives back to the dock (or home) at the end of a round; failing to is logged, not an error.
+/// Drives back to the dock (or home) at the end of a round; failing to is logged and returned, not
+/// an error.
 pub(crate) fn return_to_dock<B: RobotBackend>(
     robot: &mut Robot<B>,
     navigator: &mut Navigator,
     log: &mut RoundLog,
     dock: Pose2,
-) -> Result<(), MissionError> {
+) -> Result<Option<String>, MissionError> {
     if let NavOutcome::Unreachable(why) = navigator.go_to(robot, log, dock, true, None)? {
-        log.event(robot.time_s(), format!("could not return to the dock: {why}"));
+        let why = format!("could not return to the dock: {why}");
+        log.event(robot.time_s(), why.clone());
+        return Ok(Some(why));
     }
-    Ok(())
+    Ok(None)
 }

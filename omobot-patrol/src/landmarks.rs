@@ -74,12 +74,30 @@ pub struct Landmarks {
 /// Errors in a landmarks or people file.
 #[derive(Debug, thiserror::Error)]
 pub enum LandmarkError {
-    /// Malformed JSON.
+    /// Malformed landmarks JSON.
     #[error("landmarks JSON")]
     Json(#[from] serde_json::Error),
     /// A value is out of range or a name is unknown.
     #[error("landmarks: {0}")]
     Invalid(String),
+    /// Malformed people JSON.
+    #[error("people JSON")]
+    PeopleJson(#[source] serde_json::Error),
+    /// A person's values are invalid (a non-finite position).
+    #[error("{0}")]
+    InvalidPerson(String),
+    /// A person placed where nobody can be: outside the map, in a wall or in unknown space.
+    #[error("person {name} at ({x_m:.2}, {y_m:.2}) m is {reason}")]
+    PersonMisplaced {
+        /// The person's name.
+        name: String,
+        /// The position given, x, metres (map frame).
+        x_m: f64,
+        /// y, metres.
+        y_m: f64,
+        /// Where it is: outside the map (with its extent), in an occupied cell, in unknown space.
+        reason: String,
+    },
 }
 
 impl Landmarks {
@@ -141,10 +159,12 @@ pub struct PersonSpec {
 }
 
 /// Parses a people file: `[{"name", "x", "y", "state": "upright" | "fallen"}]`.
+///
+/// Where they stand is checked against a world by [`crate::World::check_people`].
 pub fn people_from_json(text: &str) -> Result<Vec<PersonSpec>, LandmarkError> {
-    let people: Vec<PersonSpec> = serde_json::from_str(text)?;
+    let people: Vec<PersonSpec> = serde_json::from_str(text).map_err(LandmarkError::PeopleJson)?;
     if let Some(p) = people.iter().find(|p| !(p.x.is_finite() && p.y.is_finite())) {
-        return Err(LandmarkError::Invalid(format!("person {} has a non-finite position", p.name)));
+        return Err(LandmarkError::InvalidPerson(format!("person {} has a non-finite position", p.name)));
     }
     Ok(people)
 }
@@ -167,6 +187,17 @@ mod tests {
         assert!(Landmarks::from_json("{\"landmarks\": {}}").is_err());
         assert!(people_from_json(r#"[{"name": "p", "x": 1, "y": 2, "state": "fallen"}]"#).unwrap()[0].state == PersonState::Fallen);
         assert!(people_from_json(r#"[{"name": "p", "x": 1, "y": 2, "state": "asleep"}]"#).is_err());
+    }
+
+    #[test]
+    fn people_errors_name_the_people_file() {
+        // Regression (#13): a malformed people file was reported as "landmarks JSON".
+        let e = people_from_json(r#"[{"name": "p", "x": 1}]"#).unwrap_err();
+        assert!(matches!(e, LandmarkError::PeopleJson(_)));
+        assert_eq!(e.to_string(), "people JSON");
+        assert!(std::error::Error::source(&e).is_some());
+        let e = people_from_json(r#"{"landmarks": {}}"#).unwrap_err();
+        assert!(matches!(e, LandmarkError::PeopleJson(_)), "{e:?}");
     }
 
     proptest! {

@@ -38,10 +38,13 @@ mod round_log;
 mod runner;
 mod safety;
 mod search;
+mod sighting;
 mod sim;
+mod sim_faults;
+mod soak;
 mod world;
 
-pub use alerts::alerts_for;
+pub use alerts::{AlertRaiser, alerts_for};
 pub use backend::{BackendError, Frame, RobotBackend};
 pub use battery::{Battery, BatteryConfig};
 pub use config::{ConfirmConfig, ControlConfig, CostmapConfig, DockConfig, MissionConfig, MotionConfig, NavigatorConfig, SearchConfig};
@@ -51,7 +54,7 @@ pub use hardware::{HardwareBackend, HardwareConfig, Port};
 pub use images::ImageBank;
 pub use landmarks::{BatteryThresholds, LandmarkError, Landmarks, PersonSpec, PersonState, QuatPose, people_from_json};
 pub use localize::{MatcherConfig, ScanMatcher};
-pub use map::{Cell, MapError, MapYaml, MapYamlError, OccupancyGrid, parse_map_yaml, parse_pgm};
+pub use map::{Cell, MAX_MAP_IMAGE_BYTES, MapError, MapYaml, MapYamlError, OccupancyGrid, parse_map_yaml, parse_pgm};
 pub use mission::{MissionError, Patrol};
 pub use perception::{Perception, PerceptionError};
 pub use planner::{PlanError, PlannerConfig, path_length_m, plan, segment_clear};
@@ -61,5 +64,8 @@ pub use runner::{
     RunnerError, RunnerOptions, Schedule, WorldFiles,
 };
 pub use safety::{SafetyConfig, SafetyVerdict, check as check_safety};
-pub use sim::{SimBackend, SimConfig};
+pub use sighting::{bearing_of_column, person_position};
+pub use sim::{Collision, SimBackend, SimConfig};
+pub use sim_faults::{FaultCounts, FaultRates};
+pub use soak::{MAX_SOAK_ROUNDS, SoakConfig, SoakReport, run_soak};
 pub use world::{FALLEN_RADIUS_M, UPRIGHT_RADIUS_M, World};

@@ -11,10 +11,14 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
+/// The largest map image (PGM) read, bytes (64 MiB: an 8-bit map of 8000 × 8000 cells, 400 m a
+/// side at 5 cm). The map YAML is bounded by [`omobot_core::MAX_CONFIG_FILE_BYTES`].
+pub const MAX_MAP_IMAGE_BYTES: u64 = 64 << 20;
+
 /// Errors from reading or writing maps.
 #[derive(Debug, thiserror::Error)]
 pub enum MapError {
-    /// A file could not be read or written.
+    /// A file could not be written.
     #[error("{}", path.display())]
     Io {
         /// The file.
@@ -22,6 +26,16 @@ pub enum MapError {
         /// What went wrong.
         #[source]
         source: std::io::Error,
+    },
+    /// A file could not be read: missing, not a regular file (a FIFO, `/dev/zero`) or over its
+    /// bound.
+    #[error("reading {}", path.display())]
+    Read {
+        /// The file.
+        path: PathBuf,
+        /// What went wrong.
+        #[source]
+        source: omobot_core::FileError,
     },
     /// The YAML is malformed or has a bad value.
     #[error("map YAML {}", path.display())]
@@ -180,21 +194,23 @@ impl OccupancyGrid {
         Ok(grid)
     }
 
-    /// Reads a `map_server` YAML and its image. An absolute image path that does not exist (maps
-    /// copied from another machine) falls back to the same file name beside the YAML.
+    /// Reads a `map_server` YAML (at most [`omobot_core::MAX_CONFIG_FILE_BYTES`]) and its image
+    /// (at most [`MAX_MAP_IMAGE_BYTES`]); both must be regular files. An absolute image path that
+    /// does not exist (maps copied from another machine) falls back to the same file name beside
+    /// the YAML.
     pub fn load(yaml_path: &Path) -> Result<Self, MapError> {
-        let io = |path: &Path, source: std::io::Error| MapError::Io { path: path.to_path_buf(), source };
-        let text = std::fs::read_to_string(yaml_path).map_err(|e| io(yaml_path, e))?;
+        let read = |path: &Path, source: omobot_core::FileError| MapError::Read { path: path.to_path_buf(), source };
+        let text = omobot_core::read_bounded_text(yaml_path, omobot_core::MAX_CONFIG_FILE_BYTES).map_err(|e| read(yaml_path, e))?;
         let yaml = parse_map_yaml(&text).map_err(|source| MapError::Yaml { path: yaml_path.to_path_buf(), source })?;
         let dir = yaml_path.parent().unwrap_or(Path::new("."));
         let given = Path::new(&yaml.image);
         let mut image = if given.is_absolute() { given.to_path_buf() } else { dir.join(given) };
-        if !image.is_file()
+        if !image.exists()
             && let Some(name) = given.file_name()
         {
             image = dir.join(name);
         }
-        let bytes = std::fs::read(&image).map_err(|e| io(&image, e))?;
+        let bytes = omobot_core::read_bounded(&image, MAX_MAP_IMAGE_BYTES).map_err(|e| read(&image, e))?;
         Self::from_ros(&yaml, &bytes).map_err(|e| MapError::Image { path: image, source: Box::new(e) })
     }
 
@@ -327,6 +343,32 @@ mod tests {
         let neg = MapYaml { negate: 1, ..yaml };
         let g = OccupancyGrid::from_ros(&neg, b"P2 3 1 255 0 205 254").unwrap();
         assert_eq!(g.cells, vec![Cell::Free, Cell::Occupied, Cell::Occupied]);
+    }
+
+    #[test]
+    fn map_files_are_bounded_regular_files() {
+        // Regression (#13): a map YAML whose `image:` was /dev/zero was read until the process
+        // was killed for memory (24 GB).
+        let dir = tempfile::tempdir().unwrap();
+        let yaml = dir.path().join("m.yaml");
+        let text = |image: &str| format!("image: {image}\nresolution: 0.05\norigin: [0, 0, 0]\noccupied_thresh: 0.65\nfree_thresh: 0.2\n");
+        std::fs::write(&yaml, text("/dev/zero")).unwrap();
+        let e = OccupancyGrid::load(&yaml).unwrap_err();
+        assert!(
+            matches!(&e, MapError::Read { path, source: omobot_core::FileError::NotRegular { .. } } if path == Path::new("/dev/zero")),
+            "{e:?}"
+        );
+        // A folder as the image, and an image over the bound.
+        std::fs::write(&yaml, text(".")).unwrap();
+        assert!(matches!(OccupancyGrid::load(&yaml), Err(MapError::Read { source: omobot_core::FileError::NotRegular { .. }, .. })));
+        let big = dir.path().join("big.pgm");
+        std::fs::File::create(&big).unwrap().set_len(MAX_MAP_IMAGE_BYTES + 1).unwrap();
+        std::fs::write(&yaml, text("big.pgm")).unwrap();
+        let e = OccupancyGrid::load(&yaml).unwrap_err();
+        assert!(matches!(&e, MapError::Read { source: omobot_core::FileError::TooLarge { .. }, .. }), "{e:?}");
+        assert!(std::error::Error::source(&e).unwrap().to_string().contains("64 MiB"));
+        // The YAML itself: a FIFO-like special file or a folder is refused the same way.
+        assert!(matches!(OccupancyGrid::load(dir.path()), Err(MapError::Read { .. })));
     }
 
     #[test]

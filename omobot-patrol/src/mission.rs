@@ -5,6 +5,7 @@
 
 use omobot_drive::Pose2;
 
+use crate::alerts::{AlertRaiser, fall_alert};
 use crate::backend::{BackendError, RobotBackend};
 use crate::config::MissionConfig;
 use crate::confirm::confirm;
@@ -13,7 +14,7 @@ use crate::dock::{dock_and_charge, return_to_dock};
 use crate::landmarks::Landmarks;
 use crate::map::OccupancyGrid;
 use crate::navigator::{NavOutcome, Navigator};
-use crate::observe::{Observer, png_bytes};
+use crate::observe::{CameraRig, Observer, png_bytes};
 use crate::perception::{Perception, PerceptionError};
 use crate::report::{RoundOutcome, RoundReport};
 use crate::robot::Robot;
@@ -49,6 +50,10 @@ pub enum MissionError {
     Encode(#[source] image::ImageError),
 }
 
+/// A fall alert as the mission raised it: the alert, the decisive frame's PNG, and what the raiser
+/// said (`None`: not raised yet).
+type FallRaised = (omobot_alert::Alert, Option<Vec<u8>>, Option<String>);
+
 /// The patrol: a backend, the map, the landmarks and the perception.
 pub struct Patrol<B: RobotBackend> {
     robot: Robot<B>,
@@ -57,6 +62,7 @@ pub struct Patrol<B: RobotBackend> {
     landmarks: Landmarks,
     config: MissionConfig,
     rounds: usize,
+    raiser: Option<Box<dyn AlertRaiser + Send>>,
 }
 
 impl<B: RobotBackend> Patrol<B> {
@@ -67,7 +73,16 @@ impl<B: RobotBackend> Patrol<B> {
         let costmap = Costmap::new(&map, bands.lethal_m, bands.inflation_m, bands.falloff_m);
         let navigator = Navigator::new(map, costmap.clone(), &config);
         let robot = Robot::new(backend, start, costmap, &config);
-        Self { robot, navigator, observer: Observer::new(None, config.frames_dir.clone()), landmarks, config, rounds: 0 }
+        let rig = CameraRig { calibration: config.camera.clone(), lidar_offset_m: config.safety.lidar_offset_m };
+        let observer = Observer::new(None, config.frames_dir.clone(), rig);
+        Self { robot, navigator, observer, landmarks, config, rounds: 0, raiser: None }
+    }
+
+    /// Raises the fall alert through `raiser` the moment the views confirm a fall, before the robot
+    /// drives back (without one, the fall alert is in the round's report, for [`crate::alerts_for`]).
+    pub fn with_alert_raiser(mut self, raiser: impl AlertRaiser + Send + 'static) -> Self {
+        self.raiser = Some(Box::new(raiser));
+        self
     }
 
     /// Reads camera frames with `perception` (e.g. an [`omobot_vision::FallDetector`]).
@@ -87,6 +102,19 @@ impl<B: RobotBackend> Patrol<B> {
         self.robot.backend()
     }
 
+    /// The robot was put back on its dock (or home) by a person: the pose estimate is set to it.
+    /// Returns that pose (`None` without a dock or home).
+    pub fn carried_to_dock(&mut self) -> Option<Pose2> {
+        let dock = self.landmarks.dock.or(self.landmarks.home)?.pose();
+        self.robot.set_pose(dock);
+        Some(dock)
+    }
+
+    /// The backend, mutably.
+    pub fn backend_mut(&mut self) -> &mut B {
+        self.robot.backend_mut()
+    }
+
     /// The robot's pose estimate `T_map_robot`.
     pub fn pose(&self) -> Pose2 {
         self.robot.pose()
@@ -102,16 +130,45 @@ impl<B: RobotBackend> Patrol<B> {
         self.navigator.map()
     }
 
-    /// Runs one round over `order` (landmark names), ending at the dock (or home).
+    /// Runs one round over `order` (landmark names), ending at the dock (or home). A backend that
+    /// fails mid-round (a board that stops answering) ends the round as
+    /// [`RoundOutcome::RobotFault`], which needs a human; the fall alert already raised stays raised.
     pub fn run_round(&mut self, order: &[String]) -> Result<RoundReport, MissionError> {
         if let Some(bad) = order.iter().find(|n| !self.landmarks.landmarks.contains_key(*n)) {
             return Err(MissionError::UnknownLandmark(bad.clone()));
         }
         self.rounds += 1;
         self.navigator.reset(&self.robot);
-        self.wait(self.config.round_start_settle_s)?;
+        let mut log = RoundLog::new(self.rounds, self.robot.time_s(), self.robot.voltage_v(), self.config.control.trajectory_period_s);
+        let mut fall = None;
+        let played = self.wait(self.config.round_start_settle_s).and_then(|()| self.play(order, &mut log, &mut fall));
+        let (outcome, stranded) = match played {
+            Ok(ended) => ended,
+            Err(MissionError::Backend(e)) => {
+                let message = omobot_alert::error_chain(&e);
+                log.event(self.robot.time_s(), format!("robot fault, round ended: {message}"));
+                (RoundOutcome::RobotFault { message }, None)
+            }
+            Err(e) => return Err(e),
+        };
+        let (fall_alert, decisive_png, fall_alert_raised) = fall.map_or((None, None, None), |(a, png, said)| (Some(a), png, said));
+        let mut report = log.finish(outcome, self.robot.time_s(), self.robot.voltage_v(), decisive_png);
+        report.fall_alert = fall_alert;
+        report.fall_alert_raised = fall_alert_raised;
+        report.stranded = stranded;
+        Ok(report)
+    }
+
+    /// The round itself: the landmarks in order, the search and confirmation, the fall alert the
+    /// moment a fall is confirmed (into `fall`), the way back to the dock.
+    /// Returns the outcome and, when the robot could not get back to its dock, why.
+    fn play(
+        &mut self,
+        order: &[String],
+        log: &mut RoundLog,
+        fall: &mut Option<FallRaised>,
+    ) -> Result<(RoundOutcome, Option<String>), MissionError> {
         let (robot, navigator, observer) = (&mut self.robot, &mut self.navigator, &mut self.observer);
-        let mut log = RoundLog::new(self.rounds, robot.time_s(), robot.voltage_v(), self.config.control.trajectory_period_s);
         let go_dock_below_v = self.config.dock.battery.go_dock_below;
         let mut found = None;
         let mut aborted = false;
@@ -121,13 +178,34 @@ impl<B: RobotBackend> Patrol<B> {
                 break;
             }
             let goal = self.landmarks.landmarks[name].pose();
-            let nav = navigator.go_to(robot, &mut log, goal, true, Some(go_dock_below_v))?;
+            let nav = navigator.go_to(robot, log, goal, true, Some(go_dock_below_v))?;
             let t = robot.time_s();
             match nav {
                 NavOutcome::Arrived => {
                     log.visit(name, true, None, t);
-                    if let Some(first) = search(robot, observer, &mut log, name, &self.config.search)? {
-                        found = Some((name.clone(), confirm(robot, observer, &mut log, name, first, &self.config.confirm)?));
+                    if let Some(first) = search(robot, observer, log, name, &self.config.search)? {
+                        let c = confirm(robot, observer, log, name, first, &self.config.confirm)?;
+                        if c.fallen
+                            && let Some(seen) = &c.decisive
+                        {
+                            let alert = fall_alert(self.rounds, name, seen, &self.landmarks, omobot_alert::now_unix_s());
+                            let png = seen.annotated.as_ref().map(png_bytes).transpose().map_err(MissionError::Encode)?;
+                            let raised = self.raiser.as_mut().map(|r| r.raise(&alert, png.as_deref()));
+                            let t = robot.time_s();
+                            let said = match raised {
+                                Some(Ok(text)) => {
+                                    log.event(t, format!("fall alert {}: {text}", alert.id));
+                                    Some(text)
+                                }
+                                Some(Err(why)) => {
+                                    log.event(t, format!("fall alert {} NOT raised now ({why}); raised with the round's alerts", alert.id));
+                                    None
+                                }
+                                None => None,
+                            };
+                            *fall = Some((alert, png, said));
+                        }
+                        found = Some((name.clone(), c));
                         break;
                     }
                 }
@@ -143,18 +221,18 @@ impl<B: RobotBackend> Patrol<B> {
             }
         }
         let dock = self.landmarks.dock.or(self.landmarks.home).map(|q| q.pose());
-        if aborted {
+        let stranded = if aborted {
             log.event(robot.time_s(), format!("battery {:.2} V below {go_dock_below_v:.2} V: going to the dock", robot.voltage_v()));
-            dock_and_charge(robot, navigator, &mut log, dock, &self.config.dock)?;
+            dock_and_charge(robot, navigator, log, dock, &self.config.dock)?
         } else if let Some(home) = dock {
-            return_to_dock(robot, navigator, &mut log, home)?;
-        }
-        let mut decisive_png = None;
+            return_to_dock(robot, navigator, log, home)?
+        } else {
+            None
+        };
         let outcome = match found {
             _ if aborted => RoundOutcome::AbortedForBattery,
             Some((landmark, c)) if c.fallen => {
-                let (frame, source, image) = c.decisive.unwrap_or((None, None, None));
-                decisive_png = image.as_ref().map(png_bytes).transpose().map_err(MissionError::Encode)?;
+                let (frame, source) = c.decisive.map_or((None, None), |seen| (seen.record.annotated, seen.record.source));
                 RoundOutcome::PersonFallen { landmark, frame, source }
             }
             Some((landmark, _)) => RoundOutcome::PersonOk { landmark },
@@ -163,7 +241,7 @@ impl<B: RobotBackend> Patrol<B> {
                 None => RoundOutcome::PersonNotFound,
             },
         };
-        Ok(log.finish(outcome, robot.time_s(), robot.voltage_v(), decisive_png))
+        Ok((outcome, stranded))
     }
 
     /// Waits (standing still; charging when docked) for `seconds`, e.g. between scheduled rounds.
@@ -258,6 +336,44 @@ mod tests {
         assert_eq!(p.backend().collisions, 0);
         // The decisive frame is not written to the round log.
         assert!(!serde_json::to_string(&report).unwrap().contains("decisive"));
+    }
+
+    /// Keeps every alert raised, with whether it carried an image.
+    struct Recorder(std::sync::Arc<std::sync::Mutex<Vec<(omobot_alert::Alert, bool)>>>);
+
+    impl AlertRaiser for Recorder {
+        fn raise(&mut self, alert: &omobot_alert::Alert, image: Option<&[u8]>) -> Result<String, String> {
+            self.0.lock().unwrap().push((alert.clone(), image.is_some()));
+            Ok("recorded".into())
+        }
+    }
+
+    #[test]
+    fn regression_the_fall_alert_leaves_when_confirmed_from_where_it_was_seen() {
+        let raised = std::sync::Arc::new(std::sync::Mutex::new(Vec::new()));
+        let mut p = patrol(World::builtin_home(), 1, 0.9)
+            .with_perception(Scripted::new(&[Verdict::Fallen]))
+            .with_alert_raiser(Recorder(raised.clone()));
+        let report = p.run_round(&kitchen()).unwrap();
+        let raised = raised.lock().unwrap();
+        assert_eq!(raised.len(), 1);
+        let (alert, with_image) = &raised[0];
+        assert!(*with_image);
+        assert_eq!(report.fall_alert_raised.as_deref(), Some("recorded"));
+        // Raised before the drive back: the event comes before the round's end, and the position
+        // is where the decisive frame was taken (by the kitchen), not the dock.
+        let at = report.events.iter().position(|(_, e)| e.starts_with("fall alert")).unwrap();
+        let (t_alert, _) = report.events[at];
+        assert!(report.ended_s - t_alert > 5.0, "raised at {t_alert} s, round ended {} s", report.ended_s);
+        let pos = alert.position.as_ref().unwrap();
+        let dock = p.landmarks().dock.unwrap();
+        assert!((pos.x_m - dock.x).hypot(pos.y_m - dock.y) > 3.0, "{pos:?}");
+        let decisive = report.frames.iter().rev().find(|f| f.fallen == Some(true)).unwrap();
+        assert_eq!((pos.x_m, pos.y_m, pos.theta_rad), decisive.pose);
+        assert_eq!(pos.place.as_deref(), Some("kitchen"));
+        assert_eq!(alert.persons, vec![omobot_alert::PersonVerdict { score: 0.8, fallen: Some(true) }]);
+        // Raised already: the round's own alerts do not repeat it.
+        assert!(crate::alerts_for(&report, 0.0).is_empty());
     }
 
     #[test]

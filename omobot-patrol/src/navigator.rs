@@ -49,6 +49,8 @@ struct ObstacleLayer {
     dynamic: OccupancyGrid,
     costmap: Costmap,
     bands: CostmapConfig,
+    /// Whether `dynamic` holds cells the map does not.
+    learned: bool,
 }
 
 impl ObstacleLayer {
@@ -70,7 +72,7 @@ impl Navigator {
     /// A navigator on `map`, whose costmap `map_costmap` is.
     pub(crate) fn new(map: OccupancyGrid, map_costmap: Costmap, config: &MissionConfig) -> Self {
         Self {
-            layer: ObstacleLayer { dynamic: map.clone(), map, costmap: map_costmap, bands: config.costmap },
+            layer: ObstacleLayer { dynamic: map.clone(), map, costmap: map_costmap, bands: config.costmap, learned: false },
             config: config.navigator,
             planner: config.planner,
             follower: config.follower,
@@ -87,6 +89,7 @@ impl Navigator {
     pub(crate) fn reset<B: RobotBackend>(&mut self, robot: &Robot<B>) {
         self.layer.dynamic = self.layer.map.clone();
         self.layer.costmap = robot.map_field().clone();
+        self.layer.learned = false;
     }
 
     /// Adds the scan's nearby returns that the map does not explain to the round's obstacle layer.
@@ -112,6 +115,7 @@ impl Navigator {
             }
         }
         if added > 0 {
+            self.layer.learned = true;
             self.layer.rebuild();
             log.event(robot.time_s(), format!("{added} obstacle cells from the LiDAR added to the map"));
         }
@@ -128,10 +132,19 @@ impl Navigator {
         battery_floor_v: Option<f64>,
     ) -> Result<NavOutcome, BackendError> {
         let mut recoveries = 0usize;
+        let mut cleared = false;
         'replan: loop {
             let pose = robot.pose();
             let path = match plan(&self.layer.costmap, (pose.x_m, pose.y_m), (goal.x_m, goal.y_m), &self.planner) {
                 Ok(p) => p,
+                Err(PlanError::Unreachable) if !cleared && self.layer.learned => {
+                    // Nav2's "clear costmap" recovery: obstacles learnt earlier (a person who has
+                    // since moved, a corrupted turn) may be what closes the way; forget them once.
+                    cleared = true;
+                    self.reset(robot);
+                    log.event(robot.time_s(), "no path with the obstacles learnt this round: cleared them, replanning".to_string());
+                    continue 'replan;
+                }
                 Err(e @ (PlanError::Unreachable | PlanError::BadGoal { .. })) => {
                     return Ok(NavOutcome::Unreachable(Unreachable::NoPath(e)));
                 }
@@ -159,7 +172,9 @@ impl Navigator {
                     FollowCommand::Arrived => break 'replan,
                     FollowCommand::Drive(tw) => tw,
                 };
-                let verdict = robot.last_scan().map_or(SafetyVerdict::Clear, |s| check(s, &twist, &self.safety));
+                // No fresh scan (a LiDAR dropout): stand still as if blocked until it is back.
+                let verdict =
+                    robot.last_scan().map_or(SafetyVerdict::Blocked { range_m: 0.0, bearing_rad: 0.0 }, |s| check(s, &twist, &self.safety));
                 let safe = match verdict {
                     SafetyVerdict::Clear => {
                         blocked_since = None;

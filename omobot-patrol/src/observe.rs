@@ -1,11 +1,15 @@
 //! Reading a camera frame during a round: the perception's detection becomes a [`FrameRecord`]
-//! in the round log, and a frame with persons is annotated (kept in memory, and written as PNG
-//! when a frames folder is set).
+//! in the round log, each person's verdict and the map position of the one that matters (the
+//! fallen one, else the best) are kept for an alert, and a frame with persons is annotated (kept
+//! in memory, and written as PNG when a frames folder is set).
 
 use std::io::Cursor;
 use std::path::PathBuf;
 
 use image::RgbImage;
+use omobot_alert::{PersonPosition, PersonVerdict};
+use omobot_core::PinholeCamera;
+use omobot_vision::Verdict;
 
 use crate::backend::{Frame, RobotBackend};
 use crate::mission::MissionError;
@@ -13,6 +17,7 @@ use crate::perception::Perception;
 use crate::report::FrameRecord;
 use crate::robot::Robot;
 use crate::round_log::RoundLog;
+use crate::sighting::person_position;
 
 /// One frame read.
 pub(crate) struct Observation {
@@ -20,17 +25,30 @@ pub(crate) struct Observation {
     pub(crate) record: FrameRecord,
     /// The annotated frame, when it showed persons.
     pub(crate) annotated: Option<RgbImage>,
+    /// Each person's score and verdict.
+    pub(crate) persons: Vec<PersonVerdict>,
+    /// Where the fallen person (else the best-scoring one) is on the map, if the LiDAR saw them.
+    pub(crate) person_position: Option<PersonPosition>,
+}
+
+/// Where the camera is: its calibration (`None`: the Omobot camera's field of view) and the
+/// LiDAR's offset in the robot frame, for placing persons on the map.
+#[derive(Debug, Clone, Default)]
+pub(crate) struct CameraRig {
+    pub(crate) calibration: Option<PinholeCamera>,
+    pub(crate) lidar_offset_m: (f64, f64),
 }
 
 /// The perception and where its frames go.
 pub(crate) struct Observer {
     perception: Option<Box<dyn Perception + Send>>,
     frames_dir: Option<PathBuf>,
+    rig: CameraRig,
 }
 
 impl Observer {
-    pub(crate) fn new(perception: Option<Box<dyn Perception + Send>>, frames_dir: Option<PathBuf>) -> Self {
-        Self { perception, frames_dir }
+    pub(crate) fn new(perception: Option<Box<dyn Perception + Send>>, frames_dir: Option<PathBuf>, rig: CameraRig) -> Self {
+        Self { perception, frames_dir, rig }
     }
 
     pub(crate) fn set_perception(&mut self, perception: Box<dyn Perception + Send>) {
@@ -59,6 +77,25 @@ impl Observer {
             _ => None,
         };
         let pose = robot.pose();
+        let persons: Vec<PersonVerdict> = detection
+            .persons
+            .iter()
+            .zip(&detection.verdicts)
+            .map(|(p, v)| PersonVerdict {
+                score: p.score,
+                fallen: match v {
+                    Verdict::Fallen => Some(true),
+                    Verdict::NotFallen => Some(false),
+                    Verdict::NotJudged => None,
+                },
+            })
+            .collect();
+        let key = |i: &usize| (persons[*i].fallen == Some(true), persons[*i].score);
+        let chosen = (0..persons.len()).max_by(|a, b| key(a).partial_cmp(&key(b)).unwrap_or(std::cmp::Ordering::Equal));
+        let person_position = chosen.zip(robot.last_scan()).and_then(|(i, scan)| {
+            let size = (frame.image.width(), frame.image.height());
+            person_position(&pose, &detection.persons[i].bbox, size, self.rig.calibration.as_ref(), scan, self.rig.lidar_offset_m)
+        });
         let record = FrameRecord {
             t_s: t,
             landmark: landmark.to_string(),
@@ -70,7 +107,7 @@ impl Observer {
             annotated: annotated_path,
         };
         log.frame(record.clone());
-        Ok(Some(Observation { record, annotated }))
+        Ok(Some(Observation { record, annotated, persons, person_position }))
     }
 }
 

@@ -32,6 +32,11 @@ pub enum RoundOutcome {
     },
     /// The battery ran low; the robot docked and charged.
     AbortedForBattery,
+    /// A board or sensor failed mid-round (e.g. the motor board stopped answering).
+    RobotFault {
+        /// What failed, with its causes.
+        message: String,
+    },
 }
 
 impl RoundOutcome {
@@ -43,12 +48,13 @@ impl RoundOutcome {
             Self::PersonNotFound => "person_not_found",
             Self::LandmarkUnreachable { .. } => "landmark_unreachable",
             Self::AbortedForBattery => "aborted_for_battery",
+            Self::RobotFault { .. } => "robot_fault",
         }
     }
 
     /// Whether a human should be told.
     pub fn needs_human(&self) -> bool {
-        matches!(self, Self::PersonFallen { .. } | Self::PersonNotFound | Self::LandmarkUnreachable { .. })
+        matches!(self, Self::PersonFallen { .. } | Self::PersonNotFound | Self::LandmarkUnreachable { .. } | Self::RobotFault { .. })
     }
 }
 
@@ -116,6 +122,16 @@ pub struct RoundReport {
     /// The annotated frame that decided a fall, as PNG bytes (in memory, for the alert; not logged).
     #[serde(skip)]
     pub decisive_png: Option<Vec<u8>>,
+    /// The fall alert, built when the views confirmed the fall.
+    #[serde(default)]
+    pub fall_alert: Option<omobot_alert::Alert>,
+    /// What the alert raiser said when the fall alert was raised at once (`None`: not raised yet;
+    /// [`crate::alerts_for`] then includes it with the round's other alerts).
+    #[serde(default)]
+    pub fall_alert_raised: Option<String>,
+    /// Why the robot could not get back to its dock at the end of the round, if it could not.
+    #[serde(default)]
+    pub stranded: Option<String>,
 }
 
 #[cfg(test)]
@@ -130,6 +146,7 @@ mod tests {
             RoundOutcome::PersonNotFound,
             RoundOutcome::LandmarkUnreachable { landmark: "a".into() },
             RoundOutcome::AbortedForBattery,
+            RoundOutcome::RobotFault { message: "x".into() },
         ];
         for o in all {
             assert_eq!(serde_json::to_value(&o).unwrap()["outcome"], o.name());

@@ -2,7 +2,7 @@
 //! by scan matching against the map), the latest LiDAR scan and the filtered battery voltage; one
 //! control tick, and the short motions built on it (stand still, turn in place, nudge).
 
-use omobot_core::{LaserScan, wrap_to_pi};
+use omobot_core::{LaserScan, scan_is_plausible, wrap_to_pi};
 use omobot_drive::{BodyTwist, Pose2};
 
 use crate::backend::{BackendError, Frame, RobotBackend};
@@ -13,11 +13,15 @@ use crate::localize::{MatcherConfig, ScanMatcher};
 use crate::round_log::RoundLog;
 use crate::safety::{SafetyConfig, SafetyVerdict, check};
 
+/// A turn whose neighbouring returns jump by more than this (median) is corrupted data, metres.
+const MAX_MEDIAN_JUMP_M: f64 = 0.5;
+
 /// Backend, estimate and sensors.
 pub(crate) struct Robot<B> {
     backend: B,
     pose: Pose2,
     last_scan: Option<LaserScan>,
+    last_scan_s: f64,
     next_scan_s: f64,
     next_localize_s: f64,
     voltage_v: f64,
@@ -38,6 +42,7 @@ impl<B: RobotBackend> Robot<B> {
             backend,
             pose: start,
             last_scan: None,
+            last_scan_s: f64::NEG_INFINITY,
             next_scan_s: 0.0,
             next_localize_s: 0.0,
             voltage_v: f64::NAN,
@@ -50,6 +55,16 @@ impl<B: RobotBackend> Robot<B> {
         }
     }
 
+    /// The backend, mutably (the simulator's ground truth, e.g. a rescue).
+    pub(crate) fn backend_mut(&mut self) -> &mut B {
+        &mut self.backend
+    }
+
+    /// Sets the pose estimate (the robot was put somewhere known, e.g. back on its dock).
+    pub(crate) fn set_pose(&mut self, pose: Pose2) {
+        self.pose = pose;
+    }
+
     pub(crate) fn backend(&self) -> &B {
         &self.backend
     }
@@ -59,7 +74,9 @@ impl<B: RobotBackend> Robot<B> {
     }
 
     pub(crate) fn last_scan(&self) -> Option<&LaserScan> {
-        self.last_scan.as_ref()
+        // A scan older than three periods (a LiDAR dropout) no longer says what is around.
+        let fresh = self.backend.time_s() - self.last_scan_s <= 3.0 * self.control.scan_period_s + 1e-9;
+        self.last_scan.as_ref().filter(|_| fresh)
     }
 
     /// The filtered battery voltage (NaN before the first reading), volts.
@@ -87,20 +104,26 @@ impl<B: RobotBackend> Robot<B> {
 
     /// One control period: command, odometry, LiDAR, localisation, battery.
     pub(crate) fn tick(&mut self, twist: &BodyTwist, log: &mut RoundLog) -> Result<(), BackendError> {
-        let before = self.pose;
         let dt_s = self.control.dt_s;
         let odom = self.backend.step(twist, dt_s)?;
+        // The path length the wheels measured (a body-frame arc: |v|·dt), not the estimate's move.
+        let travelled_m = odom.vx_m_s.hypot(odom.vy_m_s) * dt_s;
         self.pose = self.pose.integrate(&odom, dt_s);
         let t = self.backend.time_s();
         if t >= self.next_scan_s {
             self.next_scan_s = t + self.control.scan_period_s;
             if let Some(s) = self.backend.scan()? {
-                self.last_scan = Some(s);
+                if scan_is_plausible(&s, MAX_MEDIAN_JUMP_M) {
+                    self.last_scan = Some(s);
+                    self.last_scan_s = t;
+                } else {
+                    log.event(t, "LiDAR turn rejected: its ranges are not those of a real turn (corrupted data)".to_string());
+                }
             }
         }
         if t >= self.next_localize_s {
             self.next_localize_s = t + self.control.localize_period_s;
-            if let Some(s) = &self.last_scan
+            if let Some(s) = self.last_scan()
                 && let Some(p) = self.matcher.correct(&self.map_field, s, &self.pose)
             {
                 self.pose = p;
@@ -109,7 +132,7 @@ impl<B: RobotBackend> Robot<B> {
             let w = self.control.voltage_filter_weight;
             self.voltage_v = if self.voltage_v.is_finite() && v.is_finite() { (1.0 - w) * self.voltage_v + w * v } else { v };
         }
-        log.moved(t, &before, &self.pose);
+        log.moved(t, travelled_m, &self.pose);
         Ok(())
     }
 
@@ -146,9 +169,8 @@ impl<B: RobotBackend> Robot<B> {
         let start = self.pose;
         let limit = self.backend.time_s() + d / speed * self.motion.nudge_timeout_factor + self.motion.nudge_timeout_extra_s;
         while self.pose.distance_m(&start) < d && self.backend.time_s() < limit {
-            if let Some(s) = &self.last_scan
-                && check(s, &twist, &self.safety) != SafetyVerdict::Clear
-            {
+            // Without a fresh scan (a LiDAR dropout) the robot does not move blind.
+            if self.last_scan().is_none_or(|s| check(s, &twist, &self.safety) != SafetyVerdict::Clear) {
                 self.settle(self.motion.settle_s, log)?;
                 return Ok(false);
             }
@@ -160,7 +182,7 @@ impl<B: RobotBackend> Robot<B> {
 
     /// The direction (robot frame) away from the nearest scan return (backwards without a scan).
     pub(crate) fn escape_direction(&self) -> f64 {
-        let Some(s) = &self.last_scan else { return std::f64::consts::PI };
+        let Some(s) = self.last_scan() else { return std::f64::consts::PI };
         let mut best = (f64::INFINITY, 0.0);
         for (k, &r) in s.ranges_m.iter().enumerate() {
             if r.is_finite() && r >= s.range_min_m && r < best.0 {
@@ -168,5 +190,46 @@ impl<B: RobotBackend> Robot<B> {
             }
         }
         wrap_to_pi(best.1 + std::f64::consts::PI)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::images::ImageBank;
+    use crate::report::RoundOutcome;
+    use crate::sim::{SimBackend, SimConfig};
+    use crate::world::World;
+
+    #[test]
+    fn distance_is_the_odometry_not_the_localisation_corrections() {
+        // Regression (#13): `patrol --start-soc 0` reported 58 m driven while the robot stood
+        // charging: the distance summed the estimate's moves, scan-matching corrections included.
+        let world = World { people: Vec::new(), ..World::builtin_home() };
+        let config = MissionConfig::default();
+        let start = world.landmarks.dock.unwrap().pose();
+        let backend =
+            SimBackend::new(world.clone(), ImageBank::from_labelled(Vec::new()), SimConfig::omobot(3, start, 0.0).unwrap()).unwrap();
+        let bands = config.costmap;
+        let field = Costmap::new(&world.map, bands.lethal_m, bands.inflation_m, bands.falloff_m);
+        // Start the estimate 10 cm off, so scan matching has something to correct.
+        let mut robot = Robot::new(backend, Pose2::new(start.x_m + 0.1, start.y_m, start.theta_rad), field, &config);
+        let mut log = RoundLog::new(1, 0.0, f64::NAN, 1.0);
+        let (mut estimate_moves_m, mut last) = (0.0, robot.pose());
+        for _ in 0..(600.0 / config.control.dt_s) as usize {
+            robot.tick(&BodyTwist::default(), &mut log).unwrap();
+            estimate_moves_m += last.distance_m(&robot.pose());
+            last = robot.pose();
+        }
+        let report = log.finish(RoundOutcome::PersonNotFound, robot.time_s(), f64::NAN, None);
+        assert!(estimate_moves_m > 0.05, "the estimate was corrected ({estimate_moves_m} m)");
+        assert!(report.distance_m < 0.01, "standing still for 10 min drove {} m", report.distance_m);
+        // Driving does count: 2 s at 0.1 m/s forward is about 0.2 m of odometry.
+        let mut log = RoundLog::new(2, robot.time_s(), f64::NAN, 1.0);
+        for _ in 0..(2.0 / config.control.dt_s) as usize {
+            robot.tick(&BodyTwist { vx_m_s: 0.1, vy_m_s: 0.0, wz_rad_s: 0.0 }, &mut log).unwrap();
+        }
+        let driven = log.finish(RoundOutcome::PersonNotFound, robot.time_s(), f64::NAN, None).distance_m;
+        assert!((0.1..0.3).contains(&driven), "{driven} m");
     }
 }

@@ -68,9 +68,14 @@ impl RoundLog {
         self.frames.push(record);
     }
 
-    /// One control period moved the estimate from `before` to `after` at `t_s`.
-    pub(crate) fn moved(&mut self, t_s: f64, before: &Pose2, after: &Pose2) {
-        self.distance_m += before.distance_m(after);
+    /// One control period ending at `t_s`: the wheels measured `travelled_m` of motion (the
+    /// odometry's path length, what the robot drove), and the estimate is now `after`. The
+    /// distance is the sum of the odometry, not of the estimate's jumps: a scan-matching
+    /// correction moves the estimate, not the robot.
+    pub(crate) fn moved(&mut self, t_s: f64, travelled_m: f64, after: &Pose2) {
+        if travelled_m.is_finite() {
+            self.distance_m += travelled_m.abs();
+        }
         if self.trajectory.last().is_none_or(|l| t_s - l.0 >= self.trajectory_period_s) {
             self.trajectory.push((t_s, after.x_m, after.y_m));
         }
@@ -102,6 +107,9 @@ impl RoundLog {
             charged_s: self.charged_s,
             distance_m: self.distance_m,
             decisive_png,
+            fall_alert: None,
+            fall_alert_raised: None,
+            stranded: None,
         }
     }
 }
@@ -113,10 +121,10 @@ mod tests {
     #[test]
     fn records_distance_sampled_trajectory_and_unique_unreachables() {
         let mut log = RoundLog::new(3, 10.0, 12.0, 0.5);
-        let (a, b, c) = (Pose2::new(0.0, 0.0, 0.0), Pose2::new(0.3, 0.4, 0.0), Pose2::new(0.3, 0.4, 1.0));
-        log.moved(10.05, &a, &b);
-        log.moved(10.10, &b, &c);
-        log.moved(10.60, &c, &c);
+        let (b, c) = (Pose2::new(0.3, 0.4, 0.0), Pose2::new(0.3, 0.4, 1.0));
+        log.moved(10.05, 0.5, &b);
+        log.moved(10.10, 0.0, &c);
+        log.moved(10.60, f64::NAN, &c);
         log.unreachable("kitchen");
         log.unreachable("kitchen");
         log.event(11.0, "x".into());

@@ -1,19 +1,25 @@
 //! Running patrols end to end: the TOML run configuration ([`RunnerConfig`]: backend, the robot's
 //! and camera's files, serial ports, alert recipients), the world files ([`WorldFiles`]), the fall
-//! detector, the simulator or hardware backend, and [`PatrolRunner`], which owns the patrol, the
-//! alert outbox and sink, and runs scheduled rounds: each round's JSON log, its alerts queued with
-//! the decisive frame (in memory) and flushed.
+//! detector, the simulator or hardware backend, and [`PatrolRunner`], which owns the patrol and
+//! the alert [`Courier`] and runs scheduled rounds: the fall alert is raised the moment the views
+//! confirm it (sent beside the mission, never waited on), the round's other alerts when it ends,
+//! and each round's JSON log is written.
 
 use std::path::{Path, PathBuf};
-use std::time::Instant;
+use std::time::{Duration, Instant};
 
-use omobot_alert::{Alert, AlertKind, AlertSink, Enqueued, FlushReport, Outbox, OutboxError, RetryPolicy, SinkError, SinkSpec, sink_for};
+use std::sync::{Arc, Mutex};
+
+use omobot_alert::{
+    Alert, Courier, CourierConfig, CourierError, CourierEvent, CourierHandle, Raised, ShutdownReport, SinkError, SinkFactory, SinkSpec,
+    default_sink_factory, error_chain,
+};
 use omobot_core::{CameraError, LaserScan, PinholeCamera};
 use omobot_drive::{BodyTwist, ConfigError, Pose2, RobotConfig, WheelMotorModels};
 use omobot_vision::{BackendChoice, ClassifierKind, FallDetector, Pov, ViewPolicy, VisionError};
 use serde::Deserialize;
 
-use crate::alerts::alerts_for;
+use crate::alerts::{AlertRaiser, alerts_for};
 use crate::backend::{BackendError, Frame, RobotBackend};
 use crate::config::MissionConfig;
 use crate::hardware::{HardwareBackend, HardwareConfig};
@@ -121,11 +127,11 @@ pub enum RunnerError {
     /// A round failed.
     #[error(transparent)]
     Mission(#[from] MissionError),
-    /// The outbox failed.
-    #[error(transparent)]
-    Outbox(#[from] OutboxError),
-    /// The alert sink could not be set up.
-    #[error(transparent)]
+    /// The alert sender could not be started.
+    #[error("alerts")]
+    Courier(#[from] CourierError),
+    /// The alert route is invalid (addresses, SMTP URL, credentials).
+    #[error("alert route")]
     Sink(#[from] SinkError),
     /// A round log could not be serialised.
     #[error("round log")]
@@ -196,8 +202,11 @@ pub struct RunnerConfig {
     pub alerts: AlertSection,
 }
 
+/// A run's small input file (configuration TOML, camera YAML, landmarks, people): a regular file
+/// of at most [`omobot_core::MAX_CONFIG_FILE_BYTES`], read through [`omobot_core::read_bounded_text`].
 fn read(path: &Path) -> Result<String, RunnerError> {
-    std::fs::read_to_string(path).map_err(|source| RunnerError::Read { path: path.to_path_buf(), source })
+    omobot_core::read_bounded_text(path, omobot_core::MAX_CONFIG_FILE_BYTES)
+        .map_err(|e| RunnerError::Read { path: path.to_path_buf(), source: e.into() })
 }
 
 impl RunnerConfig {
@@ -236,7 +245,8 @@ fn landmarks(path: &Path) -> Result<Landmarks, RunnerError> {
 
 impl WorldFiles {
     /// Loads the world: the map with its landmarks, or the built-in home (with the landmarks
-    /// given, if any); then the people, if given.
+    /// given, if any); then the people, if given, each checked to stand on free floor of the
+    /// world ([`World::check_people`]: not outside the map, in a wall or in unknown space).
     pub fn load(&self) -> Result<World, RunnerError> {
         let mut world = match &self.map {
             Some(map_path) => {
@@ -254,6 +264,8 @@ impl WorldFiles {
         };
         if let Some(p) = &self.people {
             world.people = people_from_json(&read(p)?).map_err(|source| RunnerError::People { path: p.clone(), source })?;
+            // Nobody outside the map, in a wall or in unknown space.
+            world.check_people().map_err(|source| RunnerError::People { path: p.clone(), source })?;
         }
         Ok(world)
     }
@@ -299,7 +311,7 @@ impl DetectorOptions {
 }
 
 /// What a run does, besides its configuration file.
-#[derive(Debug, Clone)]
+#[derive(Clone)]
 pub struct RunnerOptions {
     /// The world (the simulator's; on hardware, its map and landmarks).
     pub world: World,
@@ -317,8 +329,21 @@ pub struct RunnerOptions {
     pub alert_to: Vec<String>,
     /// SMTP server (default: the configuration's, else `.eml` files in `OUT/alerts`).
     pub smtp_url: Option<String>,
+    /// The second outbox folder, used when `OUT/outbox` cannot be written (default:
+    /// [`omobot_alert::default_fallback_dir`]).
+    pub fallback_outbox: Option<PathBuf>,
+    /// Builds the alert sinks (default: [`omobot_alert::sink_for`]).
+    pub sink_factory: Option<SinkFactory>,
+    /// Faults the simulator injects (none by default; see [`crate::FaultRates`]).
+    pub sim_faults: crate::FaultRates,
     /// Output folder: `round-N.json`, `frames/`, `outbox/`, `alerts/`.
     pub out_dir: PathBuf,
+}
+
+impl std::fmt::Debug for RunnerOptions {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("RunnerOptions").field("order", &self.order).field("seed", &self.seed).field("out_dir", &self.out_dir).finish()
+    }
 }
 
 impl RunnerOptions {
@@ -333,6 +358,9 @@ impl RunnerOptions {
             start_soc: 0.9,
             alert_to: Vec::new(),
             smtp_url: None,
+            fallback_outbox: None,
+            sink_factory: None,
+            sim_faults: crate::FaultRates::NONE,
             out_dir: out_dir.to_path_buf(),
         }
     }
@@ -411,10 +439,11 @@ pub struct RoundSummary {
     pub report: RoundReport,
     /// Its JSON log.
     pub log_path: PathBuf,
-    /// The alerts it raised and what the outbox did with each.
-    pub alerts: Vec<(Alert, Enqueued)>,
-    /// The outbox flush after the round.
-    pub flush: FlushReport,
+    /// The alerts it raised and what became of each (queued or merged, kept where), or why it
+    /// could not be raised.
+    pub alerts: Vec<(Alert, Result<Raised, String>)>,
+    /// Deliveries that ended since the last round (delivered, failed and kept for a retry).
+    pub deliveries: Vec<CourierEvent>,
     /// Wall-clock time of the round, seconds.
     pub wall_s: f64,
 }
@@ -430,13 +459,33 @@ pub struct RunSummary {
     pub wall_s: f64,
 }
 
-/// The patrol, its outbox and its alert sink.
+/// The patrol and its alert sender.
 pub struct PatrolRunner {
     patrol: Patrol<RunnerBackend>,
     order: Vec<String>,
-    outbox: Outbox,
-    sink: Box<dyn AlertSink + Send>,
+    courier: Courier,
+    route: SinkSpec,
+    raised_live: RaisedLive,
     out_dir: PathBuf,
+}
+
+/// What the mission raised during the round, for its summary.
+type RaisedLive = Arc<Mutex<Vec<(Alert, Result<Raised, String>)>>>;
+
+/// Raises the mission's alerts into the courier, to the run's responders.
+struct LiveAlerts {
+    courier: CourierHandle,
+    route: SinkSpec,
+    raised: RaisedLive,
+}
+
+impl AlertRaiser for LiveAlerts {
+    fn raise(&mut self, alert: &Alert, image: Option<&[u8]>) -> Result<String, String> {
+        let result = self.courier.raise(alert, image, &self.route).map_err(|e| error_chain(&e));
+        let said = result.as_ref().map(ToString::to_string).map_err(Clone::clone);
+        self.raised.lock().unwrap_or_else(std::sync::PoisonError::into_inner).push((alert.clone(), result));
+        said
+    }
 }
 
 fn create_dir(path: &Path) -> Result<(), RunnerError> {
@@ -460,6 +509,7 @@ impl PatrolRunner {
         let frames = options.out_dir.join("frames");
         create_dir(&frames)?;
         mission.frames_dir = Some(frames);
+        mission.camera = camera.clone();
         let start = world.landmarks.dock.or(world.landmarks.home).map_or_else(|| Pose2::new(0.0, 0.0, 0.0), |q| q.pose());
         let detector = options.detector.as_ref().map(|d| d.build(camera.clone())).transpose().map_err(RunnerError::Detector)?;
         let geometry = robot.as_ref().map_or_else(|| RobotConfig::default().geometry, |r| r.geometry);
@@ -468,6 +518,8 @@ impl PatrolRunner {
         let backend = match config.backend {
             BackendKind::Sim => {
                 let mut sim = SimConfig::omobot(options.seed, start, options.start_soc)?;
+                options.sim_faults.validate().map_err(RunnerError::InvalidOption)?;
+                sim.faults = options.sim_faults;
                 sim.geometry = geometry;
                 sim.motors = motors;
                 sim.body_radius_m = mission.safety.body_radius_m;
@@ -498,19 +550,26 @@ impl PatrolRunner {
                 RunnerBackend::Hardware(Box::new(HardwareBackend::open(hw)?))
             }
         };
-        let mut patrol = Patrol::new(backend, map, landmarks, mission, start);
-        if let Some(d) = detector {
-            patrol = patrol.with_perception(d);
-        }
-        let outbox = Outbox::open(&options.out_dir.join("outbox"), RetryPolicy::default())?;
         let mut to = if options.alert_to.is_empty() { config.alerts.to.clone() } else { options.alert_to };
         if to.is_empty() {
             to.push("responder@localhost".into());
         }
-        let mut spec = SinkSpec::eml(to, &options.out_dir.join("alerts"));
-        spec.smtp_url = options.smtp_url.or(config.alerts.smtp_url.clone());
-        let sink = sink_for(&spec)?;
-        Ok(Self { patrol, order, outbox, sink, out_dir: options.out_dir })
+        let mut route = SinkSpec::eml(to, &options.out_dir.join("alerts"));
+        route.smtp_url = options.smtp_url.or(config.alerts.smtp_url.clone());
+        route.validate()?;
+        let mut courier_config = CourierConfig::new(&options.out_dir.join("outbox"));
+        if let Some(dir) = options.fallback_outbox {
+            courier_config.fallback_dir = Some(dir);
+        }
+        courier_config.default_route = Some(route.clone());
+        let courier = Courier::start(courier_config, options.sink_factory.unwrap_or_else(default_sink_factory))?;
+        let raised_live = RaisedLive::default();
+        let live = LiveAlerts { courier: courier.handle(), route: route.clone(), raised: Arc::clone(&raised_live) };
+        let mut patrol = Patrol::new(backend, map, landmarks, mission, start).with_alert_raiser(live);
+        if let Some(d) = detector {
+            patrol = patrol.with_perception(d);
+        }
+        Ok(Self { patrol, order, courier, route, raised_live, out_dir: options.out_dir })
     }
 
     /// The patrol.
@@ -526,25 +585,70 @@ impl PatrolRunner {
         }
     }
 
-    /// Runs one round: writes its log, queues its alerts (the fall alert with the decisive frame)
-    /// and flushes the outbox.
+    /// Runs one round (its fall alert raised the moment it was confirmed), raises the round's
+    /// other alerts and writes its log. Alerts are sent beside the patrol; a failed send is kept
+    /// and retried, and never ends the run.
     pub fn run_round(&mut self) -> Result<RoundSummary, RunnerError> {
         let wall = Instant::now();
         let report = self.patrol.run_round(&self.order)?;
+        let mut alerts: Vec<_> = self.raised_live.lock().unwrap_or_else(std::sync::PoisonError::into_inner).drain(..).collect();
+        for alert in alerts_for(&report, omobot_alert::now_unix_s()) {
+            let image = if Some(&alert) == report.fall_alert.as_ref() { report.decisive_png.as_deref() } else { None };
+            let raised = self.courier.raise(&alert, image, &self.route).map_err(|e| error_chain(&e));
+            alerts.push((alert, raised));
+        }
         let log_path = self.out_dir.join(format!("round-{}.json", report.round));
         std::fs::write(&log_path, serde_json::to_string_pretty(&report)? + "\n")
             .map_err(|source| RunnerError::Write { path: log_path.clone(), source })?;
-        let mut alerts = Vec::new();
-        for alert in alerts_for(&report, omobot_alert::now_unix_s()) {
-            let image = match (&report.outcome, &alert.kind) {
-                (RoundOutcome::PersonFallen { .. }, AlertKind::Fall) => report.decisive_png.as_deref(),
-                _ => None,
-            };
-            let queued = self.outbox.enqueue(&alert, image, omobot_alert::now_unix_s())?;
-            alerts.push((alert, queued));
+        let deliveries = self.courier.events();
+        Ok(RoundSummary { report, log_path, alerts, deliveries, wall_s: wall.elapsed().as_secs_f64() })
+    }
+
+    /// A responder carried a stranded simulated robot back to its dock: the simulator's robot and
+    /// the pose estimate are put there. `false` on hardware (someone really has to) or without a dock.
+    pub fn carry_to_dock(&mut self) -> bool {
+        let RunnerBackend::Sim(_) = self.patrol.backend() else { return false };
+        let Some(dock) = self.patrol.carried_to_dock() else { return false };
+        if let RunnerBackend::Sim(sim) = self.patrol.backend_mut() {
+            sim.place(dock);
         }
-        let flush = self.outbox.flush(self.sink.as_mut(), omobot_alert::now_unix_s())?;
-        Ok(RoundSummary { report, log_path, alerts, flush, wall_s: wall.elapsed().as_secs_f64() })
+        true
+    }
+
+    /// Stands still (charging when docked) for `seconds` between rounds. A backend that does not
+    /// answer meanwhile is not an error here: the next round reports it as a robot fault.
+    pub fn idle(&mut self, seconds: f64) -> Result<(), RunnerError> {
+        let until_s = self.patrol.backend().time_s() + seconds;
+        // Each failed step takes the backend's time (a board's timeout); bounded so a backend
+        // whose failures take none cannot spin here.
+        for _ in 0..100_000 {
+            let left_s = until_s - self.patrol.backend().time_s();
+            if left_s <= 0.0 {
+                break;
+            }
+            match self.patrol.wait(left_s) {
+                Ok(()) => break,
+                Err(MissionError::Backend(_)) => {}
+                Err(e) => return Err(e.into()),
+            }
+        }
+        Ok(())
+    }
+
+    /// Waits up to `timeout` for the alerts being sent; `true` when none is running or due.
+    pub fn wait_for_alerts(&self, timeout: Duration) -> bool {
+        self.courier.wait_idle(timeout)
+    }
+
+    /// Deliveries that ended since the last look.
+    pub fn deliveries(&self) -> Vec<CourierEvent> {
+        self.courier.events()
+    }
+
+    /// Ends the run: waits up to `grace` for running deliveries and reports the alerts kept for
+    /// a later run (or `omobot alert flush`) and any that could not be saved.
+    pub fn finish(self, grace: Duration) -> ShutdownReport {
+        self.courier.shutdown(grace)
     }
 
     /// Runs rounds on `schedule`, calling `on_round` after each; a run stops after four times the
@@ -566,7 +670,7 @@ impl PatrolRunner {
             if completed < schedule.rounds
                 && let Some(every_s) = schedule.every_s
             {
-                self.patrol.wait((every_s - elapsed_s).max(0.0))?;
+                self.idle((every_s - elapsed_s).max(0.0))?;
             }
         }
         Ok(RunSummary { completed, reports, wall_s: wall.elapsed().as_secs_f64() })
@@ -604,23 +708,46 @@ mod tests {
         assert_eq!(WorldFiles::default().load().unwrap().landmarks.order().len(), 3);
     }
 
+    /// A runner on the built-in home, kitchen only, no detector, writing into `dir`.
+    fn kitchen_runner(dir: &Path) -> PatrolRunner {
+        let photo = Path::new(env!("CARGO_MANIFEST_DIR")).join("../assets/images/bus.jpg");
+        let images = ImageBank { upright: vec![photo], fallen: Vec::new() };
+        let mut options = RunnerOptions::new(World::builtin_home(), images, dir);
+        options.order = vec!["kitchen".into()];
+        options.fallback_outbox = Some(dir.join("fallback"));
+        PatrolRunner::new(&RunnerConfig::default(), options).unwrap()
+    }
+
     #[test]
     fn a_simulated_run_without_a_detector_writes_logs_and_an_alert() {
         let dir = tempfile::tempdir().unwrap();
-        let photo = Path::new(env!("CARGO_MANIFEST_DIR")).join("../assets/images/bus.jpg");
-        let images = ImageBank { upright: vec![photo], fallen: Vec::new() };
-        let mut options = RunnerOptions::new(World::builtin_home(), images, dir.path());
-        options.order = vec!["kitchen".into()];
-        let mut runner = PatrolRunner::new(&RunnerConfig::default(), options).unwrap();
+        let mut runner = kitchen_runner(dir.path());
         let mut seen = 0;
         let run = runner.run(&Schedule::new(1, None).unwrap(), |_| seen += 1).unwrap();
         assert_eq!((run.completed, seen), (1, 1));
         // Nobody can be seen without a detector: "person not found" goes to the outbox and the sink.
         assert_eq!(run.reports[0].outcome, RoundOutcome::PersonNotFound);
         assert!(dir.path().join("round-1.json").is_file());
+        assert!(runner.wait_for_alerts(Duration::from_secs(10)));
         let emails = std::fs::read_dir(dir.path().join("alerts")).unwrap().count();
         assert_eq!(emails, 1);
         assert_eq!(runner.sim().unwrap().collisions, 0);
+        let left = runner.finish(Duration::from_secs(1));
+        assert!(left.kept.is_empty() && left.unsaved.is_empty(), "{left:?}");
+    }
+
+    #[test]
+    fn regression_an_unwritable_outbox_neither_ends_the_patrol_nor_loses_the_alert() {
+        let dir = tempfile::tempdir().unwrap();
+        // OUT/outbox is a file: no outbox can be made there.
+        std::fs::write(dir.path().join("outbox"), b"in the way").unwrap();
+        let mut runner = kitchen_runner(dir.path());
+        let summary = runner.run_round().unwrap();
+        let said = summary.alerts[0].1.as_ref().unwrap().to_string();
+        assert!(said.contains("FALLBACK") && said.contains("outbox"), "{said}");
+        assert!(runner.wait_for_alerts(Duration::from_secs(10)));
+        assert_eq!(std::fs::read_dir(dir.path().join("alerts")).unwrap().count(), 1);
+        assert!(runner.finish(Duration::from_secs(1)).kept.is_empty());
         assert!(Schedule::new(0, None).is_err() && Schedule::new(1, Some(-1.0)).is_err());
     }
 }

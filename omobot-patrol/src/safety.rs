@@ -23,7 +23,9 @@ impl SafetyConfig {
         Self {
             body_radius_m: robot.body_radius_m,
             stop_margin_m: 0.04,
-            cone_half_angle_rad: 60f64.to_radians(),
+            // Everything the motion gets closer to (bearing within 90° of it): a 60° cone let the
+            // body graze a person lying beside the path (soak seed 1, round 287).
+            cone_half_angle_rad: 88f64.to_radians(),
             lidar_offset_m: (0.108, 0.0),
         }
     }
@@ -90,6 +92,19 @@ mod tests {
         let k = (((angle + std::f64::consts::PI) / inc).round() as usize) % n;
         ranges[k] = range;
         LaserScan { angle_min_rad: -std::f64::consts::PI, angle_increment_rad: inc, ranges_m: ranges, range_min_m: 0.02, range_max_m: 12.0 }
+    }
+
+    #[test]
+    fn regression_a_return_beside_the_motion_blocks_it_when_the_motion_closes_on_it() {
+        // A person lying 0.30 m to the front-left (75°): moving forward would graze them.
+        let s = scan_with(75f64.to_radians(), 0.30);
+        let fwd = BodyTwist { vx_m_s: 0.14, vy_m_s: 0.0, wz_rad_s: 0.0 };
+        assert!(matches!(check(&s, &fwd, &SafetyConfig::default()), SafetyVerdict::Blocked { .. }));
+        // Moving away from it, or past it once it is behind the robot's side, is allowed.
+        let right = BodyTwist { vx_m_s: 0.0, vy_m_s: -0.14, wz_rad_s: 0.0 };
+        assert_eq!(check(&s, &right, &SafetyConfig::default()), SafetyVerdict::Clear);
+        let behind = scan_with(100f64.to_radians(), 0.30);
+        assert_eq!(check(&behind, &fwd, &SafetyConfig::default()), SafetyVerdict::Clear);
     }
 
     #[test]

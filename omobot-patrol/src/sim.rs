@@ -12,6 +12,9 @@
 //! - Battery: [`Battery`]; it charges when the robot is within 0.15 m of the dock.
 //! - Collisions of the true body with the layout or a person are counted and stop the motion.
 //!
+//! - Faults ([`FaultRates`], off by default): LiDAR dropouts and garbage, encoder line noise, a
+//!   silent motor board, a blank camera, battery sag, a person who moves — see [`crate::sim_faults`].
+//!
 //! Nothing sleeps: a step costs what its computation costs.
 
 use omobot_core::{LaserScan, PinholeCamera};
@@ -26,6 +29,7 @@ use crate::battery::Battery;
 use crate::costmap::Costmap;
 use crate::images::ImageBank;
 use crate::landmarks::PersonState;
+use crate::sim_faults::{FaultCounts, FaultRates, Faults};
 use crate::world::World;
 
 /// Simulator settings.
@@ -61,6 +65,8 @@ pub struct SimConfig {
     pub start: Pose2,
     /// Starting battery.
     pub battery: Battery,
+    /// Faults to inject (none by default).
+    pub faults: FaultRates,
 }
 
 impl SimConfig {
@@ -84,8 +90,26 @@ impl SimConfig {
             lidar_offset_m: (0.108, 0.0),
             start,
             battery: Battery::new(crate::battery::BatteryConfig::default(), soc),
+            faults: FaultRates::NONE,
         })
     }
+}
+
+/// A collision of the true body: when, where (true pose), with what, under which command.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct Collision {
+    /// Simulated time, seconds.
+    pub t_s: f64,
+    /// True x, metres.
+    pub x_m: f64,
+    /// True y, metres.
+    pub y_m: f64,
+    /// True heading, radians.
+    pub theta_rad: f64,
+    /// `wall`, or the person hit (name, state, position).
+    pub hit: String,
+    /// The commanded twist.
+    pub twist: BodyTwist,
 }
 
 /// The simulated robot and world.
@@ -109,10 +133,13 @@ pub struct SimBackend {
     photo_cache: std::collections::HashMap<std::path::PathBuf, image::RgbImage>,
     /// Collisions so far (each blocked step counts once).
     pub collisions: usize,
+    /// The first collisions (at most 100).
+    pub collision_log: Vec<Collision>,
     /// True trajectory: (t, x, y, θ), every 0.5 s.
     pub trajectory: Vec<(f64, f64, f64, f64)>,
     /// Camera frames that showed a person: (t, photo).
     pub photos_shown: Vec<(f64, String)>,
+    faults: Faults,
 }
 
 fn ray_circle(o: (f64, f64), d: (f64, f64), c: (f64, f64, f64)) -> Option<f64> {
@@ -148,6 +175,7 @@ impl SimBackend {
             encoder_noise: Normal::new(0.0, 0.01).map_err(setup)?,
             lidar_noise: Normal::new(0.0, config.lidar_noise_m.abs()).map_err(setup)?,
             photo_cache: std::collections::HashMap::new(),
+            faults: Faults::new(config.faults, config.seed),
             person_circles: world.people.iter().flat_map(|p| p.circles()).collect(),
             controller: SysIdController { models: config.motors, max_pwm: 255.0 },
             battery: config.battery,
@@ -160,6 +188,7 @@ impl SimBackend {
             last_wheels: WheelSpeeds::default(),
             moving: false,
             collisions: 0,
+            collision_log: Vec::new(),
             trajectory: vec![(0.0, config.start.x_m, config.start.y_m, config.start.theta_rad)],
             photos_shown: Vec::new(),
             config,
@@ -184,6 +213,56 @@ impl SimBackend {
     /// The battery.
     pub fn battery(&self) -> &Battery {
         &self.battery
+    }
+
+    /// Puts the robot at `pose` (a person carried it there), wheels stopped.
+    pub fn place(&mut self, pose: Pose2) {
+        self.drive.pose = pose;
+        self.drive.wheels = WheelSpeeds::default();
+    }
+
+    /// The faults injected so far.
+    pub fn fault_counts(&self) -> FaultCounts {
+        self.faults.counts
+    }
+
+    /// Moves the first person to a random free spot at least 1.5 m from the robot (and, when the
+    /// image bank has photos of both kinds, gets them up or lets them fall three times in ten).
+    fn move_person(&mut self) {
+        if self.world.people.is_empty() {
+            return;
+        }
+        let (x0, y0, x1, y1) = self.world.truth.bounds_m();
+        let robot = self.drive.pose;
+        for _ in 0..200 {
+            let (x, y) = (x0 + (x1 - x0) * self.faults.unit(), y0 + (y1 - y0) * self.faults.unit());
+            let mut person = self.world.people[0].clone();
+            (person.x, person.y) = (x, y);
+            if self.faults.unit() < 0.3 {
+                let flipped = match person.state {
+                    PersonState::Upright => PersonState::Fallen,
+                    PersonState::Fallen => PersonState::Upright,
+                };
+                let photos = match flipped {
+                    PersonState::Fallen => &self.images.fallen,
+                    PersonState::Upright => &self.images.upright,
+                };
+                if !photos.is_empty() {
+                    person.state = flipped;
+                }
+            }
+            let circles = person.circles();
+            let free = circles.iter().all(|&(cx, cy, r)| {
+                self.world.truth.cell_of(cx, cy).is_some_and(|(i, j)| self.world.truth.get(i, j) == crate::map::Cell::Free)
+                    && self.truth_field.distance_at(cx, cy) > r + 0.1
+                    && (cx - robot.x_m).hypot(cy - robot.y_m) > 1.5
+            });
+            if free {
+                self.world.people[0] = person;
+                self.person_circles = self.world.people.iter().flat_map(|p| p.circles()).collect();
+                return;
+            }
+        }
     }
 
     fn collides(&self, p: &Pose2) -> bool {
@@ -246,11 +325,42 @@ impl SimBackend {
 
 impl RobotBackend for SimBackend {
     fn step(&mut self, twist: &BodyTwist, dt_s: f64) -> Result<BodyTwist, BackendError> {
+        self.faults.advance(self.time_s, dt_s);
+        if self.faults.take_person_move() {
+            self.move_person();
+        }
+        if self.faults.motor_silent(self.time_s) {
+            // The board does not answer: the wheels coast to a stop and time passes.
+            self.time_s += dt_s;
+            self.drive.wheels = WheelSpeeds::default();
+            self.moving = false;
+            let on_dock = self.on_dock();
+            self.battery.step(dt_s, false, on_dock);
+            let silent = std::io::Error::new(std::io::ErrorKind::TimedOut, "no answer from the motor board (injected fault)");
+            return Err(BackendError::Device { device: "motor board".into(), source: silent });
+        }
         let cmd = self.controller.command(&self.config.geometry, twist);
         let before = self.drive.pose;
         let after = self.drive.step(&cmd, dt_s);
         if self.collides(&after) && !self.collides(&before) {
             self.collisions += 1;
+            if self.collision_log.len() < 100 {
+                let r = self.config.body_radius_m;
+                let hit = self
+                    .world
+                    .people
+                    .iter()
+                    .find(|p| p.circles().iter().any(|&(x, y, pr)| (x - after.x_m).hypot(y - after.y_m) < r + pr))
+                    .map_or_else(|| "wall".to_string(), |p| format!("{} ({:?} at {:.2}, {:.2})", p.name, p.state, p.x, p.y));
+                self.collision_log.push(Collision {
+                    t_s: self.time_s,
+                    x_m: after.x_m,
+                    y_m: after.y_m,
+                    theta_rad: after.theta_rad,
+                    hit,
+                    twist: *twist,
+                });
+            }
             self.drive.pose = before;
             self.drive.wheels = WheelSpeeds::default();
         }
@@ -269,10 +379,15 @@ impl RobotBackend for SimBackend {
             let p = self.drive.pose;
             self.trajectory.push((self.time_s, p.x_m, p.y_m, p.theta_rad));
         }
-        Ok(self.config.geometry.forward(&mean))
+        let odometry = self.config.geometry.forward(&mean);
+        Ok(self.faults.corrupt_odometry(self.time_s, odometry))
     }
 
     fn scan(&mut self) -> Result<Option<LaserScan>, BackendError> {
+        if self.faults.lidar_dropped(self.time_s) {
+            return Ok(None);
+        }
+        let garbage = self.faults.take_garbage_scan();
         let pose = self.drive.pose;
         let (s, c) = pose.theta_rad.sin_cos();
         let o = (
@@ -284,6 +399,9 @@ impl RobotBackend for SimBackend {
         let (rmin, rmax) = self.config.lidar_range_m;
         let ranges = (0..n)
             .map(|k| {
+                if garbage {
+                    return self.faults.garbage_range();
+                }
                 let a = -std::f64::consts::PI + k as f64 * inc;
                 let r = self.cast(o, pose.theta_rad + a, rmax, true);
                 if r >= rmax || self.rng.random_bool(0.01) { f64::INFINITY } else { (r + self.lidar_noise.sample(&mut self.rng)).max(rmin) }
@@ -299,10 +417,13 @@ impl RobotBackend for SimBackend {
     }
 
     fn battery_voltage_v(&mut self) -> Result<f64, BackendError> {
-        Ok(self.battery.voltage_v())
+        Ok(self.battery.voltage_v() - self.faults.sag_v(self.time_s))
     }
 
     fn capture(&mut self) -> Result<Option<Frame>, BackendError> {
+        if self.faults.camera_blank(self.time_s) {
+            return Ok(None);
+        }
         let pose = self.drive.pose;
         let Some((k, _)) = self.in_view(&pose) else { return Ok(None) };
         let person = &self.world.people[k];

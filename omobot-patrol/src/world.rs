@@ -1,7 +1,7 @@
 //! Simulated worlds: the true map (which may differ from the robot's: a blocked doorway), the
 //! people in it, and the built-in home that `omobot patrol` runs without arguments.
 
-use crate::landmarks::{BatteryThresholds, Landmarks, PersonSpec, PersonState, QuatPose};
+use crate::landmarks::{BatteryThresholds, LandmarkError, Landmarks, PersonSpec, PersonState, QuatPose};
 use crate::map::{Cell, OccupancyGrid};
 
 /// Radius of an upright person's LiDAR/collision circle, metres.
@@ -79,8 +79,69 @@ impl World {
         Self::new(g, landmarks, people)
     }
 
+    /// Checks that every person is on free floor of the true layout: the position given
+    /// inside the map, in a free cell (not in a wall or furniture, not in unknown space). A fallen
+    /// body's extent is not checked: the simulator lays every body along x, which the people file
+    /// does not choose.
+    ///
+    /// ```
+    /// use omobot_patrol::{PersonSpec, PersonState, World};
+    /// let mut w = World::builtin_home();
+    /// assert!(w.check_people().is_ok());
+    /// w.people.push(PersonSpec { name: "ghost".into(), x: 50.0, y: 2.0, state: PersonState::Upright });
+    /// assert!(w.check_people().unwrap_err().to_string().contains("outside the map"));
+    /// ```
+    pub fn check_people(&self) -> Result<(), LandmarkError> {
+        let map = &self.truth;
+        for p in &self.people {
+            let misplaced = |reason: String| LandmarkError::PersonMisplaced { name: p.name.clone(), x_m: p.x, y_m: p.y, reason };
+            let Some((i, j)) = map.cell_of(p.x, p.y) else {
+                let (x0, y0, x1, y1) = map.bounds_m();
+                return Err(misplaced(format!("outside the map (x {x0:.2}..{x1:.2} m, y {y0:.2}..{y1:.2} m)")));
+            };
+            match map.get(i, j) {
+                Cell::Free => {}
+                Cell::Occupied => return Err(misplaced("inside a wall or furniture (an occupied cell of the map)".into())),
+                Cell::Unknown => return Err(misplaced("in unknown space (outside the mapped rooms)".into())),
+            }
+        }
+        Ok(())
+    }
+
     /// Blocks a rectangle in the true layout only (the robot's map still shows it free).
     pub fn block(&mut self, x0_m: f64, y0_m: f64, x1_m: f64, y1_m: f64) {
         self.truth.fill_rect(x0_m, y0_m, x1_m, y1_m, Cell::Occupied);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn person(x: f64, y: f64, state: PersonState) -> PersonSpec {
+        PersonSpec { name: "p".into(), x, y, state }
+    }
+
+    #[test]
+    fn people_outside_the_map_or_in_walls_are_refused() {
+        // Regression (#13): people outside the map or inside walls were accepted and simulated.
+        let mut w = World::builtin_home();
+        assert!(w.check_people().is_ok(), "the built-in resident stands on free floor");
+        // A fallen person beside a wall: the body the simulator lays along x may touch it.
+        w.people = vec![person(4.2, 1.0, PersonState::Fallen)];
+        assert!(w.check_people().is_ok());
+        let cases = [
+            (person(50.0, 2.0, PersonState::Upright), "outside the map (x -0.50..8.50 m, y -0.50..6.50 m)"),
+            (person(4.55, 1.0, PersonState::Upright), "inside a wall"),
+            (person(2.0, 4.5, PersonState::Upright), "inside a wall or furniture"),
+            (person(-0.3, 2.0, PersonState::Upright), "in unknown space"),
+            (person(4.55, 1.0, PersonState::Fallen), "inside a wall"),
+        ];
+        for (p, want) in cases {
+            w.people = vec![p];
+            let e = w.check_people().unwrap_err();
+            assert!(matches!(e, LandmarkError::PersonMisplaced { .. }));
+            assert!(e.to_string().starts_with("person p at (") && e.to_string().contains(want), "{e}");
+        }
     }
 }

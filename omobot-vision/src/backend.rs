@@ -53,11 +53,19 @@ impl std::str::FromStr for BackendChoice {
     }
 }
 
+/// The largest pose model file loaded, bytes (1 GiB; YOLO11x-pose is about 240 MB).
+pub const MAX_MODEL_BYTES: u64 = 1 << 30;
+
 /// Loads a pose model with the chosen backend, using `threads` intra-op threads (0 = backend default).
+///
+/// The model file must be a regular file of at most [`MAX_MODEL_BYTES`], and its declared output
+/// must be a pose model's `[N, 56, anchors]`: a detection, classification or segmentation model
+/// is refused here, before any image is run.
 pub fn load_model(path: &Path, choice: BackendChoice, threads: usize) -> Result<Box<dyn PoseModel>, VisionError> {
-    if !path.is_file() {
+    if !path.exists() {
         return Err(VisionError::ModelNotFound { name: path.display().to_string(), searched: vec![path.to_path_buf()] });
     }
+    omobot_core::regular_file_size(path, MAX_MODEL_BYTES).map_err(|source| VisionError::ModelFile { path: path.to_path_buf(), source })?;
     match choice {
         BackendChoice::OnnxRuntime => Ok(Box::new(ort_backend::OrtPoseModel::load(path, threads)?)),
         BackendChoice::Tract => load_tract(path),
@@ -83,6 +91,22 @@ fn load_tract(path: &Path) -> Result<Box<dyn PoseModel>, VisionError> {
 #[cfg(not(feature = "tract"))]
 fn load_tract(_path: &Path) -> Result<Box<dyn PoseModel>, VisionError> {
     Err(VisionError::BackendUnavailable("tract"))
+}
+
+/// Checks a model's declared output shape (`None`: a dynamic or unknown axis; `None` for the whole
+/// shape: not declared): a rank-3 tensor with [`POSE_ROWS`] rows.
+fn check_declared_output(shape: Option<&[Option<usize>]>) -> Result<(), VisionError> {
+    let Some(shape) = shape else { return Ok(()) };
+    let rows_ok = shape.get(1).is_some_and(|r| r.is_none_or(|r| r == POSE_ROWS));
+    if shape.len() != 3 || !rows_ok {
+        let dims: Vec<String> = shape.iter().map(|d| d.map_or_else(|| "?".to_string(), |d| d.to_string())).collect();
+        return Err(VisionError::UnsupportedModel(format!(
+            "its output is [{}], not [N, {POSE_ROWS}, anchors]: not a 17-keypoint YOLO pose model (a detection, \
+             classification or segmentation model cannot be used)",
+            dims.join(", ")
+        )));
+    }
+    Ok(())
 }
 
 fn check_output(out: &Array3<f32>, batch: usize) -> Result<(), VisionError> {
@@ -127,6 +151,12 @@ mod ort_backend {
                 }
                 other => return Err(VisionError::UnsupportedModel(format!("input is {other}, expected a [N, 3, H, W] tensor"))),
             };
+            let output = session.outputs().first().ok_or_else(|| VisionError::UnsupportedModel("model has no output".into()))?;
+            let declared: Option<Vec<Option<usize>>> = match output.dtype() {
+                ValueType::Tensor { shape, .. } => Some(shape.iter().map(|&d| usize::try_from(d).ok()).collect()),
+                _ => Some(Vec::new()),
+            };
+            check_declared_output(declared.as_deref())?;
             let input_name = input.name().to_string();
             Ok(Self { session, spec, input_name })
         }
@@ -197,6 +227,18 @@ mod tract_backend {
                 height: dims[2].and_then(|v| u32::try_from(v).ok()),
                 width: dims[3].and_then(|v| u32::try_from(v).ok()),
             };
+            // The output shape: as declared, else (`with_ignore_value_info` drops it) as type
+            // analysis gives it for a small input of the accepted shape.
+            let out = model.output_fact(0).map_err(err)?;
+            let as_usize = |d: &TDim| d.as_i64().and_then(|v| usize::try_from(v).ok());
+            let declared: Vec<Option<usize>> = if out.shape.is_open() {
+                let probe = [spec.batch.unwrap_or(1), 3, spec.height.map_or(64, |h| h as usize), spec.width.map_or(64, |w| w as usize)];
+                let typed = model.clone().with_input_fact(0, f32::fact(probe).into()).and_then(|m| m.into_typed()).map_err(err)?;
+                typed.output_fact(0).map_err(err)?.shape.iter().map(&as_usize).collect()
+            } else {
+                out.shape.dims().map(|d| d.concretize().and_then(|d| as_usize(&d))).collect()
+            };
+            check_declared_output(Some(&declared))?;
             Ok(Self { model, spec, plans: HashMap::new(), path: path.to_path_buf() })
         }
 

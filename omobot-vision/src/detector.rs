@@ -34,9 +34,9 @@ use crate::locate::{locate_mlp, locate_model};
 use crate::rotation::{QuarterTurn, RotationFallback, merge_rotated, rotate_frame, unrotate_person};
 use crate::scores::{ViewCriterion, best_score};
 
-/// The most views one frame may be warped to: each view costs a model run (ranked search: a small
-/// one), so this bounds the work and memory of one frame.
-pub const MAX_VIEWS: usize = 64;
+/// The most views one frame may be warped to (plane distances × aim heights): each view costs a
+/// model run (ranked search: a small one), so this bounds the work and memory of one frame.
+pub use omobot_core::MAX_VIEWS;
 
 /// The fall classifiers.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
@@ -190,7 +190,9 @@ impl HumanView {
     pub fn validate(&self) -> Result<(), VisionError> {
         let views = self.samples.saturating_mul(self.aim.count.max(1));
         if self.samples == 0 || views > MAX_VIEWS {
-            return Err(VisionError::InvalidParameter(format!("{views} views per frame requested; the bound is 1..={MAX_VIEWS}")));
+            return Err(VisionError::InvalidParameter(format!(
+                "{views} views per frame requested (plane distances × aim heights); the bound is 1..={MAX_VIEWS} views"
+            )));
         }
         let a = &self.aim;
         if a.count > 1 && !(a.min_m.is_finite() && a.max_m.is_finite() && a.min_m >= 0.0 && a.min_m <= a.max_m) {

@@ -14,7 +14,7 @@ pub enum DecodeError {
     #[error("the file is empty")]
     Empty,
     /// More bytes than [`crate::MAX_IMAGE_BYTES`].
-    #[error("the file has {bytes} bytes; the bound is {max}")]
+    #[error("the image has {bytes} bytes; the bound is {max} bytes ({} MiB)", max >> 20)]
     TooLarge {
         /// Its size.
         bytes: usize,
@@ -30,7 +30,20 @@ pub enum DecodeError {
     /// A zero-width or zero-height image.
     #[error("image has zero size")]
     ZeroSize,
-    /// The codec refused the data (corrupt, or larger than [`crate::MAX_IMAGE_PIXELS`]).
+    /// More pixels than [`crate::MAX_IMAGE_PIXELS`] (from the header, before decoding).
+    #[error("the image is {width} × {height} pixels; the bound is {max} pixels ({} Mpx)", max / 1_000_000)]
+    TooManyPixels {
+        /// Width, pixels.
+        width: u32,
+        /// Height, pixels.
+        height: u32,
+        /// The bound, pixels.
+        max: u64,
+    },
+    /// The JPEG's markers or entropy-coded data are damaged (the strict decoder's refusal).
+    #[error("corrupt JPEG data")]
+    CorruptJpeg(#[source] Cause),
+    /// The codec refused the data (a corrupt PNG, or its buffers over the allocation bound).
     #[error("the decoder failed")]
     Codec(#[from] image::ImageError),
 }
@@ -38,14 +51,15 @@ pub enum DecodeError {
 /// Everything that can go wrong in loading images and models or running inference.
 #[derive(Debug, thiserror::Error)]
 pub enum VisionError {
-    /// An image file could not be read from disk.
+    /// An image file could not be read from disk (missing, not a regular file, or over
+    /// [`crate::MAX_IMAGE_BYTES`]).
     #[error("cannot read image {}", path.display())]
     ImageRead {
         /// File that failed.
         path: PathBuf,
-        /// Underlying I/O error.
+        /// Why.
         #[source]
-        source: std::io::Error,
+        source: omobot_core::FileError,
     },
     /// An image file could be read but not decoded (corrupt, truncated, empty or not an image).
     #[error("cannot decode image {}", path.display())]
@@ -96,6 +110,15 @@ pub enum VisionError {
         #[source]
         source: Cause,
     },
+    /// A model file is not a regular file or is larger than [`crate::MAX_MODEL_BYTES`].
+    #[error("cannot load model {}", path.display())]
+    ModelFile {
+        /// Model path.
+        path: PathBuf,
+        /// Why.
+        #[source]
+        source: omobot_core::FileError,
+    },
     /// A model file was not found where it was looked for.
     #[error(
         "{name} not found; looked at: {}. Pass its path (--model / --mlp), or set OMOBOT_MODEL (pose model), \
@@ -126,7 +149,16 @@ pub enum VisionError {
     /// A classifier weights file has the wrong shape or values.
     #[error("fall classifier: {0}")]
     InvalidClassifier(String),
-    /// A classifier weights file could not be read or written.
+    /// A classifier weights file could not be read (missing, not a regular file, too large).
+    #[error("reading fall classifier file {}", path.display())]
+    ClassifierRead {
+        /// The file.
+        path: PathBuf,
+        /// Why.
+        #[source]
+        source: omobot_core::FileError,
+    },
+    /// A classifier weights file could not be written.
     #[error("fall classifier file {}", path.display())]
     ClassifierFile {
         /// The file.

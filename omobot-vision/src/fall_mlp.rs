@@ -219,9 +219,11 @@ impl FallMlp {
         Ok(mlp)
     }
 
-    /// Reads and validates a weights file.
+    /// Reads and validates a weights file (a regular file of at most
+    /// [`omobot_core::MAX_CONFIG_FILE_BYTES`]).
     pub fn load(path: &Path) -> Result<Self, VisionError> {
-        let text = std::fs::read_to_string(path).map_err(|source| VisionError::ClassifierFile { path: path.to_path_buf(), source })?;
+        let text = omobot_core::read_bounded_text(path, omobot_core::MAX_CONFIG_FILE_BYTES)
+            .map_err(|source| VisionError::ClassifierRead { path: path.to_path_buf(), source })?;
         Self::from_json(&text)
     }
 

@@ -23,7 +23,7 @@ mod runtime;
 mod scores;
 
 pub use annotate::{FONT_BYTES, annotate, save_png};
-pub use backend::{BackendChoice, InputSpec, PoseModel, load_model};
+pub use backend::{BackendChoice, InputSpec, MAX_MODEL_BYTES, PoseModel, load_model};
 pub use decode::{DecodeParams, decode_predictions, nms};
 pub use detector::{
     AimSearch, ClassifierKind, FallDetector, FallDetectorBuilder, FrameDetection, FramePoses, HumanView, MAX_VIEWS, Pov, ViewPolicy,
@@ -36,7 +36,7 @@ pub use fall_mlp::{
     DenseLayer, EMBEDDED_MLP_JSON, EMBEDDED_PAPER_MLP_JSON, FallMlp, MAX_HIDDEN_LAYERS, MAX_LAYER_WIDTH, MLP_ARCHITECTURE, MLP_FORMAT,
     MLP_FORMAT_V1, MLP_INPUTS, MlpInputs, box_normalised_features,
 };
-pub use image_io::{MAX_IMAGE_BYTES, MAX_IMAGE_PIXELS, decode_rgb, image_files, is_image_file, load_rgb};
+pub use image_io::{MAX_IMAGE_BYTES, MAX_IMAGE_PIXELS, decode_rgb, image_files, is_image_file, load_rgb, read_image_file};
 pub use locate::{
     DEFAULT_MLP, DEFAULT_MODEL, MLP_ENV, MODEL_DIR_ENV, MODEL_ENV, PAPER_MLP, locate_mlp, locate_model, locate_paper_mlp, model_dirs,
 };
