@@ -96,15 +96,17 @@ mod tests {
 
     #[test]
     fn regression_a_return_beside_the_motion_blocks_it_when_the_motion_closes_on_it() {
+        // LiDAR at the centre, so bearings are the robot's.
+        let config = SafetyConfig { lidar_offset_m: (0.0, 0.0), ..SafetyConfig::default() };
         // A person lying 0.30 m to the front-left (75°): moving forward would graze them.
         let s = scan_with(75f64.to_radians(), 0.30);
         let fwd = BodyTwist { vx_m_s: 0.14, vy_m_s: 0.0, wz_rad_s: 0.0 };
-        assert!(matches!(check(&s, &fwd, &SafetyConfig::default()), SafetyVerdict::Blocked { .. }));
+        assert!(matches!(check(&s, &fwd, &config), SafetyVerdict::Blocked { .. }));
         // Moving away from it, or past it once it is behind the robot's side, is allowed.
         let right = BodyTwist { vx_m_s: 0.0, vy_m_s: -0.14, wz_rad_s: 0.0 };
-        assert_eq!(check(&s, &right, &SafetyConfig::default()), SafetyVerdict::Clear);
+        assert_eq!(check(&s, &right, &config), SafetyVerdict::Clear);
         let behind = scan_with(100f64.to_radians(), 0.30);
-        assert_eq!(check(&behind, &fwd, &SafetyConfig::default()), SafetyVerdict::Clear);
+        assert_eq!(check(&behind, &fwd, &config), SafetyVerdict::Clear);
     }
 
     #[test]
