@@ -11,12 +11,20 @@ pub struct LaserScan {
     pub angle_min_rad: f64,
     /// Angle between consecutive rays, radians.
     pub angle_increment_rad: f64,
-    /// Measured ranges, metres; NaN, infinite or out-of-limit values mean "no return".
+    /// Measured ranges, metres; NaN, infinite or out-of-limit values mean "no return". JSON has no
+    /// NaN: it is written as `null`, and `null` is read back as NaN.
+    #[serde(deserialize_with = "ranges_with_nulls")]
     pub ranges_m: Vec<f64>,
     /// Smallest valid range, metres.
     pub range_min_m: f64,
     /// Largest valid range, metres.
     pub range_max_m: f64,
+}
+
+/// Reads ranges where `null` (how JSON writes NaN) means "no return".
+fn ranges_with_nulls<'de, D: serde::Deserializer<'de>>(deserializer: D) -> Result<Vec<f64>, D::Error> {
+    let ranges: Vec<Option<f64>> = Deserialize::deserialize(deserializer)?;
+    Ok(ranges.into_iter().map(|r| r.unwrap_or(f64::NAN)).collect())
 }
 
 /// Nearest and farthest valid return inside a field of view.
@@ -137,6 +145,22 @@ pub fn scan_is_plausible(scan: &LaserScan, max_median_jump_m: f64) -> bool {
 mod tests {
     use super::*;
     use proptest::prelude::*;
+
+    #[test]
+    fn regression_a_scan_with_no_returns_reads_back_from_json() {
+        let scan = LaserScan {
+            angle_min_rad: -0.1,
+            angle_increment_rad: 0.1,
+            ranges_m: vec![1.5, f64::NAN, f64::INFINITY],
+            range_min_m: 0.02,
+            range_max_m: 12.0,
+        };
+        let json = serde_json::to_string(&scan).unwrap();
+        assert!(json.contains("null"), "{json}");
+        let back: LaserScan = serde_json::from_str(&json).unwrap();
+        assert_eq!(back.ranges_m[0], 1.5);
+        assert!(back.ranges_m[1].is_nan() && back.ranges_m[2].is_nan());
+    }
 
     #[test]
     fn ignores_nan_and_out_of_limit_returns() {
