@@ -303,8 +303,10 @@ impl Shared {
             let memory = lock(&self.memory);
             work.extend(memory.iter().filter(|m| m.next_try_unix_s <= now).map(|m| (Source::Memory, m.pending.clone())));
         }
+        let running = lock(&self.in_flight).clone();
+        let skip = |id: &str| running.contains(id);
         for folder in self.folders() {
-            let Ok(found) = folder.due(now, false) else { continue };
+            let Ok(found) = folder.due_except(now, false, &skip) else { continue };
             for path in found.unreadable {
                 if lock(&self.reported).insert(path.clone()) {
                     self.push_event(CourierEvent::Unreadable { path });
@@ -478,8 +480,7 @@ impl Courier {
             let busy = !lock(&shared.in_flight).is_empty();
             let due_now = {
                 let now = now_unix_s();
-                lock(&shared.memory).iter().any(|m| m.next_try_unix_s <= now)
-                    || shared.folders().iter().any(|o| o.due(now, false).is_ok_and(|d| !d.due.is_empty()))
+                lock(&shared.memory).iter().any(|m| m.next_try_unix_s <= now) || shared.folders().iter().any(|o| o.any_due(now, &|_| false))
             };
             if !busy && !due_now {
                 return true;

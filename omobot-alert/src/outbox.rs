@@ -198,8 +198,7 @@ fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), OutboxError> {
 }
 
 fn read_small(path: &Path) -> Option<Vec<u8>> {
-    let meta = std::fs::metadata(path).ok()?;
-    (meta.is_file() && meta.len() <= MAX_ENTRY_BYTES).then(|| std::fs::read(path).ok()).flatten()
+    omobot_core::read_bounded(path, MAX_ENTRY_BYTES).ok()
 }
 
 impl Outbox {
@@ -328,8 +327,17 @@ impl Outbox {
 
     /// The waiting alerts due at `now_unix_s` (all of them with `force`), with their images.
     pub fn due(&self, now_unix_s: f64, force: bool) -> Result<DueAlerts, OutboxError> {
+        self.due_except(now_unix_s, force, &|_| false)
+    }
+
+    /// [`Outbox::due`] without the entries `skip` names (e.g. deliveries already running), whose
+    /// images are then not read.
+    pub fn due_except(&self, now_unix_s: f64, force: bool, skip: &dyn Fn(&str) -> bool) -> Result<DueAlerts, OutboxError> {
         let mut out = DueAlerts::default();
         for id in self.pending()? {
+            if skip(&id) {
+                continue;
+            }
             let Some(entry) = self.read_entry(&id) else {
                 out.unreadable.push(self.entry_path(&id));
                 continue;
@@ -351,6 +359,12 @@ impl Outbox {
             out.due.push(Pending { id, alert: entry.alert, image, route: entry.route, attempts: entry.attempts });
         }
         Ok(out)
+    }
+
+    /// Whether any readable entry not named by `skip` is due at `now_unix_s` (reads no image).
+    pub fn any_due(&self, now_unix_s: f64, skip: &dyn Fn(&str) -> bool) -> bool {
+        self.pending()
+            .is_ok_and(|ids| ids.iter().any(|id| !skip(id) && self.read_entry(id).is_some_and(|e| e.next_attempt_unix_s <= now_unix_s)))
     }
 
     /// Records a delivery: removes the entry and its image.

@@ -273,6 +273,19 @@ impl SimBackend {
         self.person_circles.iter().any(|&(x, y, pr)| (x - p.x_m).hypot(y - p.y_m) < r + pr)
     }
 
+    /// What a colliding body at `p` touches: a person (name, state, position), else `wall`.
+    fn what_is_hit(&self, p: &Pose2) -> String {
+        let r = self.config.body_radius_m;
+        self.world
+            .people
+            .iter()
+            .find(|person| person.circles().iter().any(|&(x, y, pr)| (x - p.x_m).hypot(y - p.y_m) < r + pr))
+            .map_or_else(
+                || "wall".to_string(),
+                |person| format!("{} ({:?} at {:.2}, {:.2})", person.name, person.state, person.x, person.y),
+            )
+    }
+
     /// Distance along a ray to the first wall or person, up to `max_m`.
     fn cast(&self, o: (f64, f64), angle: f64, max_m: f64, include_people: bool) -> f64 {
         let d = (angle.cos(), angle.sin());
@@ -345,13 +358,7 @@ impl RobotBackend for SimBackend {
         if self.collides(&after) && !self.collides(&before) {
             self.collisions += 1;
             if self.collision_log.len() < 100 {
-                let r = self.config.body_radius_m;
-                let hit = self
-                    .world
-                    .people
-                    .iter()
-                    .find(|p| p.circles().iter().any(|&(x, y, pr)| (x - after.x_m).hypot(y - after.y_m) < r + pr))
-                    .map_or_else(|| "wall".to_string(), |p| format!("{} ({:?} at {:.2}, {:.2})", p.name, p.state, p.x, p.y));
+                let hit = self.what_is_hit(&after);
                 self.collision_log.push(Collision {
                     t_s: self.time_s,
                     x_m: after.x_m,
