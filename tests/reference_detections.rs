@@ -1,6 +1,7 @@
 //! The pose pipeline against reference detections on the two committed photos: the same number of
-//! persons, scores within 0.01 and boxes within 2 px, for ONNX Runtime and tract, for the static and
-//! the dynamic export.
+//! persons, scores within 0.01 and boxes within 2 px, for ONNX Runtime and tract, for the static
+//! export (square 640×640 letterbox) and the dynamic one (Ultralytics' rect letterbox: 480×640 for
+//! bus.jpg, 640×384 for zidane.jpg), each against its own fixture and Ultralytics' printed scores.
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
@@ -26,19 +27,28 @@ struct Reference {
     images: Vec<RefImage>,
 }
 
-/// Scores Ultralytics printed for these photos (models/MANIFEST of the shared folder).
-const ULTRALYTICS_SCORES: [(&str, &[f32]); 2] = [("bus.jpg", &[0.882, 0.881, 0.880, 0.448]), ("zidane.jpg", &[0.895, 0.847])];
+/// Scores Ultralytics 8.4.190's predictor printed for these photos with the static export
+/// (models/MANIFEST of the shared folder).
+const ULTRALYTICS_SCORES_STATIC: [(&str, &[f32]); 2] = [("bus.jpg", &[0.882, 0.881, 0.880, 0.448]), ("zidane.jpg", &[0.895, 0.847])];
+
+/// Scores the same predictor gives with the dynamic export (rect letterbox; `omobot bench
+/// --vs-ultralytics` prints them too).
+const ULTRALYTICS_SCORES_DYNAMIC: [(&str, &[f32]); 2] = [("bus.jpg", &[0.887, 0.881, 0.878, 0.458]), ("zidane.jpg", &[0.891, 0.840])];
 
 fn check(backend: BackendChoice, model: &str) {
     let root = common::root();
-    let reference: Reference =
-        serde_json::from_str(&std::fs::read_to_string(root.join("tests/fixtures/reference_detections.json")).unwrap()).unwrap();
+    let (fixture, printed_scores) = if model.contains("dynamic") {
+        ("tests/fixtures/reference_detections_dynamic.json", &ULTRALYTICS_SCORES_DYNAMIC)
+    } else {
+        ("tests/fixtures/reference_detections.json", &ULTRALYTICS_SCORES_STATIC)
+    };
+    let reference: Reference = serde_json::from_str(&std::fs::read_to_string(root.join(fixture)).unwrap()).unwrap();
     let mut est = PoseEstimator::load(&root.join("models").join(model), backend, DetectConfig::default()).unwrap();
     for r in &reference.images {
         let img = load_rgb(&root.join("assets/images").join(&r.image)).unwrap();
         let got = est.detect(&img).unwrap();
         assert_eq!(got.len(), r.persons.len(), "{}: person count", r.image);
-        let printed = ULTRALYTICS_SCORES.iter().find(|(n, _)| *n == r.image).unwrap().1;
+        let printed = printed_scores.iter().find(|(n, _)| *n == r.image).unwrap().1;
         for ((g, want), printed) in got.iter().zip(&r.persons).zip(printed) {
             assert!((g.score - want.score).abs() <= 0.01, "{}: score {} vs {}", r.image, g.score, want.score);
             assert!((g.score - printed).abs() <= 0.01, "{}: score {} vs Ultralytics {}", r.image, g.score, printed);
@@ -77,4 +87,22 @@ fn tract_static_model_matches_reference() {
 #[test]
 fn tract_dynamic_model_matches_reference() {
     check(BackendChoice::Tract, "yolo11n-pose-dynamic.onnx");
+}
+
+/// The dynamic export is fed Ultralytics' rect input, not the 640×640 square.
+#[test]
+fn the_dynamic_export_gets_the_rect_input() {
+    if !ort_available() {
+        return;
+    }
+    let root = common::root();
+    let est =
+        PoseEstimator::load(&root.join("models/yolo11n-pose-dynamic.onnx"), BackendChoice::OnnxRuntime, DetectConfig::default()).unwrap();
+    let g = est.geometry(810, 1080, 640);
+    assert_eq!((g.input_width, g.input_height), (480, 640));
+    let g = est.geometry(1280, 720, 640);
+    assert_eq!((g.input_width, g.input_height), (640, 384));
+    let square = PoseEstimator::load(&root.join("models/yolo11n-pose.onnx"), BackendChoice::OnnxRuntime, DetectConfig::default()).unwrap();
+    let g = square.geometry(1280, 720, 640);
+    assert_eq!((g.input_width, g.input_height), (640, 640));
 }

@@ -6,6 +6,10 @@
 //! `omobot detect` and the patrol run, classifier included); the stages below it through the
 //! detector's own estimator. Runs alternate between the measured variant and its baseline so that
 //! machine noise hits both; medians are reported.
+//!
+//! `--runtime-variants` times ONNX Runtime settings and the letterbox shape against the defaults;
+//! `--vs-ultralytics PYTHON` times Ultralytics' predictor against `omobot detect` on the same
+//! images and model file (`omobot_eval::compare_with_ultralytics`).
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -13,7 +17,14 @@ use std::time::{Duration, Instant};
 
 use anyhow::Context;
 use clap::Args;
-use omobot_vision::{BackendChoice, FallDetector, HumanView, ViewPolicy, ViewSearch, load_rgb};
+use omobot_eval::{Contender, UltralyticsWorker, compare_with_ultralytics};
+use omobot_vision::{
+    BackendChoice, DetectConfig, FallDetector, GraphOptimization, HumanView, LetterboxMode, RotationFallback, RuntimeOptions, ViewPolicy,
+    ViewSearch, load_rgb,
+};
+
+use crate::cli_args::RuntimeArgs;
+use crate::progress::BarProgress;
 
 #[derive(Args)]
 pub struct BenchArgs {
@@ -41,9 +52,31 @@ pub struct BenchArgs {
     /// Folder of images (searched recursively) on which to compare ranked and exhaustive view choices.
     #[arg(long)]
     agreement: Option<PathBuf>,
-    /// At most this many images for the agreement count (0 = all).
+    /// At most this many images for the agreement count and --vs-ultralytics folders (0 = all).
     #[arg(long, default_value_t = 0)]
     limit: usize,
+    /// Also time ONNX Runtime settings (spinning, memory pattern, optimisation level) and the
+    /// square letterbox against the defaults, alternately.
+    #[arg(long)]
+    runtime_variants: bool,
+    /// Time Ultralytics' predictor (run by this Python, which needs `ultralytics` installed)
+    /// against `omobot detect` on --images, alternately, instead of the stage timings.
+    #[arg(long, value_name = "PYTHON")]
+    vs_ultralytics: Option<PathBuf>,
+    /// The Ultralytics worker script.
+    #[arg(long, default_value = "scripts/ultralytics_worker.py")]
+    worker_script: PathBuf,
+    /// Images or folders (searched recursively, --limit each) for --vs-ultralytics; default: --image.
+    #[arg(long, num_args = 1..)]
+    images: Vec<PathBuf>,
+    /// Further omobot models timed beside --model for --vs-ultralytics (e.g. the int8 export).
+    #[arg(long, value_delimiter = ',')]
+    also: Vec<PathBuf>,
+    /// Untimed runs per image and contender before the timed ones (--vs-ultralytics).
+    #[arg(long, default_value_t = 2)]
+    warmup: usize,
+    #[command(flatten)]
+    runtime: RuntimeArgs,
 }
 
 fn median(mut v: Vec<Duration>) -> Duration {
@@ -55,13 +88,21 @@ fn ms(d: Duration) -> f64 {
     d.as_secs_f64() * 1e3
 }
 
-/// A detector of `model` with `policy` (rules classifier).
+/// A detector of `model` with `policy` (rules classifier) and `config`.
+fn detector_with(model: &std::path::Path, args: &BenchArgs, policy: ViewPolicy, config: DetectConfig) -> anyhow::Result<FallDetector> {
+    Ok(FallDetector::builder().model(model).backend(args.backend).view(policy).detect_config(config).build()?)
+}
+
+/// A detector of `model` with `policy` (rules classifier) and the command line's runtime settings.
 fn detector(model: &std::path::Path, args: &BenchArgs, policy: ViewPolicy) -> anyhow::Result<FallDetector> {
-    Ok(FallDetector::builder().model(model).backend(args.backend).view(policy).build()?)
+    detector_with(model, args, policy, args.runtime.apply(DetectConfig::default()))
 }
 
 pub fn run(args: BenchArgs) -> anyhow::Result<ExitCode> {
     let model = omobot_vision::locate_model(args.model.as_deref())?;
+    if let Some(python) = &args.vs_ultralytics {
+        return versus(&args, &model, python);
+    }
     let human = |search| -> anyhow::Result<ViewPolicy> {
         let view = HumanView { samples: args.samples, range_m: (args.range_m[0], args.range_m[1]), search, ..HumanView::default() };
         view.validate()?;
@@ -84,8 +125,9 @@ pub fn run(args: BenchArgs) -> anyhow::Result<ExitCode> {
     exhaustive.detect(&img, None)?;
     ranked.detect(&img, None)?;
 
-    let (w, h) = one.estimator_mut().input_size();
-    let (batch1, geom1) = one.estimator_mut().prepare(&img, &[None], w, h);
+    let est = one.estimator_mut();
+    let geom1 = est.geometry(img.width(), img.height(), est.config().input_size);
+    let (batch1, _) = est.prepare(&img, &[None], geom1);
     let (mut pre, mut warp, mut infer, mut post, mut bare, mut whole) = (vec![], vec![], vec![], vec![], vec![], vec![]);
     let (mut k_exh, mut k_rank) = (vec![], vec![]);
     for _ in 0..n {
@@ -95,10 +137,10 @@ pub fn run(args: BenchArgs) -> anyhow::Result<ExitCode> {
         bare.push(t.elapsed());
 
         let t = Instant::now();
-        let (b, _) = est.prepare(&img, &[None], w, h);
+        let (b, _) = est.prepare(&img, &[None], geom1);
         pre.push(t.elapsed());
         let t = Instant::now();
-        let _ = est.prepare(&img, &homs[..1], w, h);
+        let _ = est.prepare(&img, &homs[..1], geom1);
         warp.push(t.elapsed());
         let t = Instant::now();
         let out = est.infer(b.view())?;
@@ -135,6 +177,10 @@ pub fn run(args: BenchArgs) -> anyhow::Result<ExitCode> {
         ms(k_rank),
         ms(k_rank) / ms(whole)
     );
+
+    if args.runtime_variants {
+        runtime_variants(&args, &model, &img)?;
+    }
 
     if let Some(dir) = &args.agreement {
         let mut files = omobot_vision::image_files(dir).with_context(|| format!("listing {}", dir.display()))?;
@@ -176,5 +222,130 @@ pub fn run(args: BenchArgs) -> anyhow::Result<ExitCode> {
         println!("  same fall verdict    {verdict_same:>5}  ({:.1} %)", pct(verdict_same));
         println!("  mean best-score ratio ranked/exhaustive {:.4}", score_ratio_sum / compared.max(1) as f64);
     }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// ONNX Runtime settings and the letterbox shape, each against the command line's settings, on
+/// the bench image: alternating runs of the 1-view pipeline, medians and ratios.
+fn runtime_variants(args: &BenchArgs, model: &std::path::Path, img: &image::RgbImage) -> anyhow::Result<()> {
+    let base = args.runtime.apply(DetectConfig::default());
+    let with = |runtime: RuntimeOptions| DetectConfig { runtime, ..base };
+    let variants: Vec<(String, DetectConfig)> = vec![
+        ("as given".into(), base),
+        (format!("spin_wait={}", !base.runtime.spin_wait), with(RuntimeOptions { spin_wait: !base.runtime.spin_wait, ..base.runtime })),
+        ("memory_pattern=false".into(), with(RuntimeOptions { memory_pattern: false, ..base.runtime })),
+        ("optimization=extended".into(), with(RuntimeOptions { optimization: GraphOptimization::Extended, ..base.runtime })),
+        ("optimization=basic".into(), with(RuntimeOptions { optimization: GraphOptimization::Basic, ..base.runtime })),
+        ("threads=1".into(), with(RuntimeOptions { threads: 1, ..base.runtime })),
+        (
+            format!("letterbox={}", if base.letterbox == LetterboxMode::Rect { "square" } else { "rect" }),
+            DetectConfig {
+                letterbox: if base.letterbox == LetterboxMode::Rect { LetterboxMode::Square } else { LetterboxMode::Rect },
+                ..base
+            },
+        ),
+    ];
+    let mut detectors = variants
+        .iter()
+        .map(|(name, config)| Ok((name.as_str(), detector_with(model, args, ViewPolicy::Robot, *config)?)))
+        .collect::<anyhow::Result<Vec<_>>>()?;
+    for (_, d) in &mut detectors {
+        d.detect(img, None)?;
+    }
+    let mut times: Vec<Vec<Duration>> = vec![Vec::new(); detectors.len()];
+    for _ in 0..args.iterations.max(1) {
+        for ((_, d), t) in detectors.iter_mut().zip(&mut times) {
+            let t0 = Instant::now();
+            std::hint::black_box(d.detect(img, None)?);
+            t.push(t0.elapsed());
+        }
+    }
+    let medians: Vec<f64> = times.into_iter().map(|t| ms(median(t))).collect();
+    println!("runtime variant (1-view pipeline)         ms   ratio to `as given`");
+    for ((name, _), m) in detectors.iter().zip(&medians) {
+        println!("{name:<36} {m:>8.2}   {:.3}", m / medians[0]);
+    }
+    Ok(())
+}
+
+/// The images of --images (folders listed recursively, at most --limit each; default --image).
+fn versus_images(args: &BenchArgs) -> anyhow::Result<Vec<PathBuf>> {
+    if args.images.is_empty() {
+        return Ok(vec![args.image.clone()]);
+    }
+    let mut out = Vec::new();
+    for p in &args.images {
+        if p.is_dir() {
+            let mut files = omobot_vision::image_files(p).with_context(|| format!("listing {}", p.display()))?;
+            if args.limit > 0 {
+                files.truncate(args.limit);
+            }
+            out.extend(files);
+        } else {
+            out.push(p.clone());
+        }
+    }
+    Ok(out)
+}
+
+/// Ultralytics' predictor against `omobot detect` (as it runs by default: robot view, rotation
+/// fallback, the fall MLP) on the same images and model file.
+fn versus(args: &BenchArgs, model: &std::path::Path, python: &std::path::Path) -> anyhow::Result<ExitCode> {
+    let images = versus_images(args)?;
+    let mut worker = UltralyticsWorker::spawn(python, &args.worker_script, model)?;
+    let config = args.runtime.apply(DetectConfig::default());
+    let mut contenders = Vec::new();
+    for m in std::iter::once(model).chain(args.also.iter().map(PathBuf::as_path)) {
+        let detector = FallDetector::builder()
+            .model(m)
+            .backend(args.backend)
+            .detect_config(config)
+            .rotation_fallback(Some(RotationFallback::default()))
+            .build()
+            .with_context(|| format!("loading {}", m.display()))?;
+        let name = m.file_stem().map_or_else(|| m.display().to_string(), |s| s.to_string_lossy().into_owned());
+        contenders.push(Contender { name, detector });
+    }
+    println!(
+        "Ultralytics predictor ({}) vs omobot detect ({}), {} images, {} warm-up + {} timed runs each, alternating; model {}",
+        worker.versions,
+        contenders.first().map_or("?", |c| c.detector.backend_name()),
+        images.len(),
+        args.warmup,
+        args.iterations,
+        model.display()
+    );
+    let report =
+        compare_with_ultralytics(&mut worker, &mut contenders, &images, args.warmup, args.iterations.max(1), &BarProgress::default())?;
+    drop(worker);
+    let names = report.contenders.join(" / ");
+    let few = report.images.len() <= 10;
+    if few {
+        println!("{:<40} {:>12} {:>24}   ratio", "image", "ultralytics", names);
+    }
+    let mut person_mismatch = 0usize;
+    for t in &report.images {
+        person_mismatch += usize::from(t.omobot_persons.first() != Some(&t.ultralytics_persons));
+        if few {
+            let ours: Vec<String> = t.omobot_ms.iter().map(|m| format!("{m:.2}")).collect();
+            let ratios: Vec<String> = t.omobot_ms.iter().map(|m| format!("{:.3}", m / t.ultralytics_ms)).collect();
+            let name = t.image.file_name().map_or_else(|| t.image.display().to_string(), |n| n.to_string_lossy().into_owned());
+            println!("{name:<40} {:>9.2} ms {:>21} ms   {}", t.ultralytics_ms, ours.join(" / "), ratios.join(" / "));
+        }
+    }
+    let ultra_total: f64 = report.images.iter().map(|t| t.ultralytics_ms).sum();
+    for (i, name) in report.contenders.iter().enumerate() {
+        let ours_total: f64 = report.images.iter().filter_map(|t| t.omobot_ms.get(i)).sum();
+        println!(
+            "{name}: median per-image ratio to Ultralytics {:.3}; total {:.1} ms vs {:.1} ms (ratio {:.3}); {:.1} images/s vs {:.1}",
+            report.median_ratio(i, |_| true),
+            ours_total,
+            ultra_total,
+            ours_total / ultra_total,
+            1e3 * report.images.len() as f64 / ours_total,
+            1e3 * report.images.len() as f64 / ultra_total
+        );
+    }
+    println!("images where omobot ({}) found a different number of persons than Ultralytics: {person_mismatch}", report.contenders[0]);
     Ok(ExitCode::SUCCESS)
 }

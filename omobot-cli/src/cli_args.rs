@@ -8,9 +8,32 @@ use anyhow::{Context, bail};
 use clap::Args;
 use omobot_eval::{ClassMap, Dataset, DatasetFormat, GroupSplit, PoseRunSpec};
 use omobot_vision::{
-    AimSearch, BackendChoice, DecodeParams, DetectConfig, HumanView, MAX_VIEWS, Pov, RotationFallback, SearchKind, ViewCriterion,
-    ViewPolicy, ViewSearch,
+    AimSearch, BackendChoice, DecodeParams, DetectConfig, HumanView, LetterboxMode, MAX_VIEWS, Pov, RotationFallback, RuntimeOptions,
+    SearchKind, ViewCriterion, ViewPolicy, ViewSearch,
 };
+
+/// How the pose model is fed and run (`detect`, `bench`, `eval-falls`, `train-mlp`).
+#[derive(Args, Clone, Copy)]
+pub struct RuntimeArgs {
+    /// Input shape on a dynamic-shape model: `rect` (the smallest stride-32 rectangle, as
+    /// Ultralytics' predictor) or `square` (always 640×640).
+    #[arg(long, value_enum, default_value = "rect")]
+    pub letterbox: LetterboxMode,
+    /// ONNX Runtime intra-op threads (0 = one per physical core; `eval-falls` runs one per worker).
+    #[arg(long, default_value_t = 0)]
+    pub threads: usize,
+    /// Let ONNX Runtime's idle threads spin for work between frames (slightly lower latency, a busy core).
+    #[arg(long)]
+    pub spin_wait: bool,
+}
+
+impl RuntimeArgs {
+    /// `config` with these settings.
+    pub fn apply(&self, config: DetectConfig) -> DetectConfig {
+        let runtime = RuntimeOptions { threads: self.threads, spin_wait: self.spin_wait, ..config.runtime };
+        DetectConfig { letterbox: self.letterbox, runtime, ..config }
+    }
+}
 
 /// Dataset options (`eval-falls`, `train-mlp`).
 #[derive(Args, Clone)]
@@ -103,6 +126,8 @@ pub struct PoseArgs {
     /// Never search turned frames.
     #[arg(long)]
     pub no_rotation: bool,
+    #[command(flatten)]
+    pub runtime: RuntimeArgs,
 }
 
 impl PoseArgs {
@@ -141,7 +166,8 @@ impl PoseArgs {
         if !(0.0..=1.0).contains(&self.score) {
             bail!("--score must be in [0, 1]");
         }
-        Ok(DetectConfig { decode: DecodeParams { score_threshold: self.score, ..Default::default() }, ..Default::default() })
+        let config = DetectConfig { decode: DecodeParams { score_threshold: self.score, ..Default::default() }, ..Default::default() };
+        Ok(self.runtime.apply(config))
     }
 
     /// A pose run of `model` with `policy`.

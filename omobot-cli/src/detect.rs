@@ -10,10 +10,11 @@ use indicatif::ProgressBar;
 use omobot_core::{LaserScan, ViewpointConfig, VirtualPitch};
 use omobot_vision::{
     BackendChoice, ClassifierKind, DecodeParams, DetectConfig, FallClassifier, FallDetector, FallRules, FrameDetection, HumanView, Pov,
-    RotationFallback, SearchKind, Verdict, ViewPolicy, ViewSearch, annotate, load_fall_mlp, load_rgb, save_png,
+    Prefetch, RotationFallback, SearchKind, Verdict, ViewPolicy, ViewSearch, annotate, load_fall_mlp, save_png,
 };
 use serde::Serialize;
 
+use crate::cli_args::RuntimeArgs;
 use crate::input_files::{load_camera, load_scan};
 use crate::progress::progress_bar;
 
@@ -94,6 +95,8 @@ pub struct DetectArgs {
     /// Write annotated PNGs into this folder.
     #[arg(long)]
     annotate: Option<PathBuf>,
+    #[command(flatten)]
+    runtime: RuntimeArgs,
 }
 
 #[derive(Serialize)]
@@ -155,10 +158,10 @@ pub fn run(args: DetectArgs) -> anyhow::Result<ExitCode> {
     if !(0.0..=1.0).contains(&args.score) || !(0.0..=1.0).contains(&args.iou) {
         bail!("--score and --iou must be in [0, 1]");
     }
-    let config = DetectConfig {
+    let config = args.runtime.apply(DetectConfig {
         decode: DecodeParams { score_threshold: args.score, iou_threshold: args.iou, ..Default::default() },
         ..Default::default()
-    };
+    });
     for t in [args.verdict_score, args.keypoint_score].into_iter().flatten() {
         anyhow::ensure!((0.0..=1.0).contains(&t), "score thresholds must be in [0, 1], got {t}");
     }
@@ -199,9 +202,12 @@ pub fn run(args: DetectArgs) -> anyhow::Result<ExitCode> {
     }
     let bar = progress_bar(args.images.len(), "detect");
     let mut failures = 0usize;
-    for path in &args.images {
+    // The next image is read and decoded on another thread while the model runs on this one.
+    for (path, image) in Prefetch::new(args.images.clone(), 2) {
         bar.set_message(path.display().to_string());
-        if let Err(e) = process(&args, &mut detector, scan.as_ref(), path, &bar) {
+        if let Err(e) =
+            image.map_err(anyhow::Error::from).and_then(|image| process(&args, &mut detector, scan.as_ref(), &path, &image, &bar))
+        {
             failures += 1;
             bar.suspend(|| eprintln!("error: {}: {e:#}", path.display()));
         }
@@ -215,15 +221,21 @@ pub fn run(args: DetectArgs) -> anyhow::Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
-fn process(args: &DetectArgs, detector: &mut FallDetector, scan: Option<&LaserScan>, path: &Path, bar: &ProgressBar) -> anyhow::Result<()> {
-    let image = load_rgb(path)?;
-    let found = detector.detect(&image, scan)?;
+fn process(
+    args: &DetectArgs,
+    detector: &mut FallDetector,
+    scan: Option<&LaserScan>,
+    path: &Path,
+    image: &image::RgbImage,
+    bar: &ProgressBar,
+) -> anyhow::Result<()> {
+    let found = detector.detect(image, scan)?;
     if let Some(dir) = &args.annotate {
         let stem = path.file_stem().and_then(|s| s.to_str()).unwrap_or("image");
-        save_png(&annotate(&image, &found.persons, &found.verdicts), &dir.join(format!("{stem}.png")))?;
+        save_png(&annotate(image, &found.persons, &found.verdicts), &dir.join(format!("{stem}.png")))?;
     }
     let name = path.display().to_string();
-    let line = if args.json { serde_json::to_string(&json_record(&name, &image, &found))? } else { text_line(&name, &found) };
+    let line = if args.json { serde_json::to_string(&json_record(&name, image, &found))? } else { text_line(&name, &found) };
     bar.suspend(|| println!("{line}"));
     Ok(())
 }

@@ -88,7 +88,8 @@ pub fn run(args: EvalFallsArgs) -> anyhow::Result<ExitCode> {
     let evaluation = evaluate(&dataset, &selection, &plan, &BarProgress::default())?;
     for run in &evaluation.runs {
         let ok = run.results.iter().filter(|r| r.is_ok()).count();
-        eprintln!("  {} / {}: {ok} of {} images in {:.1} s", run.model, run.pov, run.results.len(), run.elapsed_s);
+        let per_s = run.results.len() as f64 / run.elapsed_s.max(1e-9);
+        eprintln!("  {} / {}: {ok} of {} images in {:.1} s ({per_s:.1} images/s)", run.model, run.pov, run.results.len(), run.elapsed_s);
     }
     let figure = "accuracy.png";
     plot_accuracy(&evaluation.report, &args.out.join(figure))?;

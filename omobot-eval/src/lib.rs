@@ -10,6 +10,7 @@
 //!   core ([`parallel_map`], [`Progress`]), into an [`Evaluation`] that writes its report files.
 //! - [`write_low_view_dataset`]: synthetic copies of a dataset as seen from the robot's 0.15 m camera.
 //! - [`EvalReport`]: `results.json`, `report.md` and CSV output.
+//! - [`compare_with_ultralytics`]: omobot and Ultralytics timed alternately on the same images.
 
 mod coco;
 mod dataset;
@@ -28,6 +29,7 @@ mod report;
 mod robustness;
 mod split;
 mod train_fall;
+mod versus;
 
 pub use coco::{CocoError, GtImage, GtKeypoint, GtPerson, parse_coco};
 pub use dataset::{
@@ -55,3 +57,6 @@ pub use report::{DatasetSummary, EvalReport, GroupMetrics, ImageError, ReportErr
 pub use robustness::{MAX_PITCH_DEG, PitchRow, RobustnessError, RobustnessPlan, RobustnessResult, run_robustness};
 pub use split::{GroupSplit, Part, Selection, Subset};
 pub use train_fall::{ExtraUse, FallTraining, FallTrainingError, FallTrainingPlan, PairCounts, ValImages, train_fall_mlp};
+pub use versus::{
+    Contender, ImageTimes, MAX_VERSUS_IMAGES, MAX_VERSUS_ITERATIONS, UltralyticsWorker, VersusError, VersusReport, compare_with_ultralytics,
+};

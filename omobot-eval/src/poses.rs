@@ -5,7 +5,8 @@
 use std::path::{Path, PathBuf};
 
 use omobot_vision::{
-    BackendChoice, DetectConfig, FallDetector, FramePoses, RotationFallback, SearchKind, ViewCriterion, ViewPolicy, VisionError, load_rgb,
+    BackendChoice, DetectConfig, FallDetector, FramePoses, RotationFallback, RuntimeOptions, SearchKind, ViewCriterion, ViewPolicy,
+    VisionError, load_rgb,
 };
 
 use crate::parallel::{ParallelError, parallel_map};
@@ -84,7 +85,7 @@ pub fn worker_detector(spec: &PoseRunSpec) -> Result<FallDetector, VisionError> 
     FallDetector::builder()
         .model(&spec.model)
         .backend(spec.backend)
-        .detect_config(DetectConfig { threads: 1, ..spec.detect })
+        .detect_config(DetectConfig { runtime: RuntimeOptions { threads: 1, ..spec.detect.runtime }, ..spec.detect })
         .view(spec.policy)
         .rotation_fallback(spec.rotation)
         .build()

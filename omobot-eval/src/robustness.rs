@@ -7,7 +7,7 @@
 use std::path::{Path, PathBuf};
 
 use omobot_core::{Person, PinholeCamera, orbit_pitch_homography};
-use omobot_vision::{BackendChoice, DecodeParams, DetectConfig, PoseEstimator, VisionError, load_rgb};
+use omobot_vision::{BackendChoice, DecodeParams, DetectConfig, PoseEstimator, RuntimeOptions, VisionError, load_rgb};
 use serde::Serialize;
 
 use crate::coco::{GtImage, GtPerson};
@@ -128,7 +128,11 @@ pub fn run_robustness(
         return Err(RobustnessError::NoImages);
     }
     // A low decoding threshold, as COCO evaluation uses, so the AP sees the whole ranking.
-    let config = DetectConfig { decode: DecodeParams { score_threshold: 0.01, ..Default::default() }, threads: 1, ..Default::default() };
+    let config = DetectConfig {
+        decode: DecodeParams { score_threshold: 0.01, ..Default::default() },
+        runtime: RuntimeOptions { threads: 1, ..Default::default() },
+        ..Default::default()
+    };
     progress.begin("robustness", images.len());
     let results = parallel_map(
         images.len(),

@@ -53,23 +53,63 @@ impl std::str::FromStr for BackendChoice {
     }
 }
 
+/// How ONNX Runtime runs a session (tract takes only nothing of it: it runs on one thread).
+///
+/// The defaults are what measured best for a robot on a battery (`omobot bench --spin-wait`,
+/// `--no-memory-pattern`, `--optimization` compare them in one run): every graph optimisation,
+/// ONNX Runtime's own thread count (one intra-op thread per physical core), and no busy-spinning
+/// of idle pool threads, which otherwise burn a core for a while after every frame.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct RuntimeOptions {
+    /// Intra-op threads (0 = ONNX Runtime's default: the physical cores).
+    pub threads: usize,
+    /// Let idle pool threads spin waiting for work (lower latency between back-to-back runs, a
+    /// busy core in between).
+    pub spin_wait: bool,
+    /// ONNX Runtime's memory-pattern planning (pre-plans one arena layout per input shape).
+    pub memory_pattern: bool,
+    /// Graph optimisation level.
+    pub optimization: GraphOptimization,
+}
+
+impl Default for RuntimeOptions {
+    fn default() -> Self {
+        Self { threads: 0, spin_wait: false, memory_pattern: true, optimization: GraphOptimization::All }
+    }
+}
+
+/// ONNX Runtime's graph optimisation levels.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
+pub enum GraphOptimization {
+    /// No graph rewriting.
+    Disable,
+    /// Constant folding, redundant-node removal.
+    Basic,
+    /// Plus fusions (conv + activation, …).
+    Extended,
+    /// Plus layout optimisations (NCHWc on x86).
+    #[default]
+    All,
+}
+
 /// The largest pose model file loaded, bytes (1 GiB; YOLO11x-pose is about 240 MB).
 pub const MAX_MODEL_BYTES: u64 = 1 << 30;
 
-/// Loads a pose model with the chosen backend, using `threads` intra-op threads (0 = backend default).
+/// Loads a pose model with the chosen backend; `runtime` sets how ONNX Runtime runs it.
 ///
 /// The model file must be a regular file of at most [`MAX_MODEL_BYTES`], and its declared output
 /// must be a pose model's `[N, 56, anchors]`: a detection, classification or segmentation model
 /// is refused here, before any image is run.
-pub fn load_model(path: &Path, choice: BackendChoice, threads: usize) -> Result<Box<dyn PoseModel>, VisionError> {
+pub fn load_model(path: &Path, choice: BackendChoice, runtime: &RuntimeOptions) -> Result<Box<dyn PoseModel>, VisionError> {
     if !path.exists() {
         return Err(VisionError::ModelNotFound { name: path.display().to_string(), searched: vec![path.to_path_buf()] });
     }
     omobot_core::regular_file_size(path, MAX_MODEL_BYTES).map_err(|source| VisionError::ModelFile { path: path.to_path_buf(), source })?;
     match choice {
-        BackendChoice::OnnxRuntime => Ok(Box::new(ort_backend::OrtPoseModel::load(path, threads)?)),
+        BackendChoice::OnnxRuntime => Ok(Box::new(ort_backend::OrtPoseModel::load(path, runtime)?)),
         BackendChoice::Tract => load_tract(path),
-        BackendChoice::Auto => match ort_backend::OrtPoseModel::load(path, threads) {
+        BackendChoice::Auto => match ort_backend::OrtPoseModel::load(path, runtime) {
             Ok(m) => Ok(Box::new(m)),
             Err(VisionError::RuntimeNotFound { searched }) => {
                 if cfg!(feature = "tract") {
@@ -122,6 +162,7 @@ fn check_output(out: &Array3<f32>, batch: usize) -> Result<(), VisionError> {
 mod ort_backend {
     use super::*;
     use ort::session::Session;
+    use ort::session::builder::GraphOptimizationLevel;
     use ort::value::{TensorRef, ValueType};
 
     /// ONNX Runtime session of a pose model.
@@ -136,12 +177,23 @@ mod ort_backend {
     }
 
     impl OrtPoseModel {
-        pub fn load(path: &Path, threads: usize) -> Result<Self, VisionError> {
+        pub fn load(path: &Path, runtime: &RuntimeOptions) -> Result<Self, VisionError> {
             let env = crate::runtime::environment()?;
             let err = |e: ort::Error| VisionError::ModelLoad { path: path.to_path_buf(), source: std::sync::Arc::new(e) };
+            let level = match runtime.optimization {
+                GraphOptimization::Disable => GraphOptimizationLevel::Disable,
+                GraphOptimization::Basic => GraphOptimizationLevel::Level1,
+                GraphOptimization::Extended => GraphOptimizationLevel::Level2,
+                GraphOptimization::All => GraphOptimizationLevel::All,
+            };
+            let spin = if runtime.spin_wait { "1" } else { "0" };
             let mut builder = Session::builder(env).map_err(err)?;
-            if threads > 0 {
-                builder = builder.with_intra_threads(threads).map_err(|e| err(e.into()))?;
+            builder = builder.with_optimization_level(level).map_err(|e| err(e.into()))?;
+            builder = builder.with_memory_pattern(runtime.memory_pattern).map_err(|e| err(e.into()))?;
+            builder = builder.with_config_entry("session.intra_op.allow_spinning", spin).map_err(|e| err(e.into()))?;
+            builder = builder.with_config_entry("session.inter_op.allow_spinning", spin).map_err(|e| err(e.into()))?;
+            if runtime.threads > 0 {
+                builder = builder.with_intra_threads(runtime.threads).map_err(|e| err(e.into()))?;
             }
             let session = builder.commit_from_file(path).map_err(err)?;
             let input = session.inputs().first().ok_or_else(|| VisionError::UnsupportedModel("model has no input".into()))?;
@@ -190,18 +242,22 @@ mod ort_backend {
 #[cfg(feature = "tract")]
 mod tract_backend {
     use super::*;
-    use std::collections::HashMap;
     use std::sync::Arc;
     use tract_onnx::prelude::*;
     use tract_onnx::tract_hir::infer::Factoid;
 
     type Plan = Arc<TypedRunnableModel>;
 
-    /// tract model: the parsed graph plus one optimised plan per input shape used so far.
+    /// Optimised plans kept at once: rect inputs and view batches give a few shapes per
+    /// orientation; beyond this the least recently used plan is dropped (and re-made if needed).
+    const MAX_PLANS: usize = 16;
+
+    /// tract model: the parsed graph plus an optimised plan for each of the last input shapes used.
     pub struct TractPoseModel {
         model: InferenceModel,
         spec: InputSpec,
-        plans: HashMap<[usize; 4], Plan>,
+        /// Plans by input shape, most recently used last.
+        plans: Vec<([usize; 4], Plan)>,
         path: std::path::PathBuf,
     }
 
@@ -239,12 +295,15 @@ mod tract_backend {
                 out.shape.dims().map(|d| d.concretize().and_then(|d| as_usize(&d))).collect()
             };
             check_declared_output(Some(&declared))?;
-            Ok(Self { model, spec, plans: HashMap::new(), path: path.to_path_buf() })
+            Ok(Self { model, spec, plans: Vec::new(), path: path.to_path_buf() })
         }
 
         fn plan(&mut self, shape: [usize; 4]) -> Result<Plan, VisionError> {
-            if let Some(p) = self.plans.get(&shape) {
-                return Ok(p.clone());
+            if let Some(i) = self.plans.iter().position(|(s, _)| *s == shape) {
+                let entry = self.plans.remove(i);
+                let plan = entry.1.clone();
+                self.plans.push(entry);
+                return Ok(plan);
             }
             let err = |e: TractError| VisionError::ModelLoad {
                 path: self.path.clone(),
@@ -257,7 +316,10 @@ mod tract_backend {
                 .and_then(|m| m.into_optimized())
                 .and_then(|m| m.into_runnable())
                 .map_err(err)?;
-            self.plans.insert(shape, plan.clone());
+            if self.plans.len() >= MAX_PLANS {
+                self.plans.remove(0);
+            }
+            self.plans.push((shape, plan.clone()));
             Ok(plan)
         }
     }

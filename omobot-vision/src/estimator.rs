@@ -9,7 +9,7 @@ use ndarray::{Array3, Array4, ArrayView4, Axis};
 use omobot_core::{BoxXyxy, Homography, Keypoint, Person, ViewSample};
 use serde::{Deserialize, Serialize};
 
-use crate::backend::{BackendChoice, InputSpec, PoseModel, load_model};
+use crate::backend::{BackendChoice, InputSpec, PoseModel, RuntimeOptions, load_model};
 use crate::decode::{DecodeParams, decode_predictions};
 use crate::error::VisionError;
 use crate::preprocess::{LetterboxGeometry, fill_input};
@@ -22,14 +22,32 @@ pub struct DetectConfig {
     pub decode: DecodeParams,
     /// Square input size used when the model's height/width are dynamic (Ultralytics' `imgsz`, 640).
     pub input_size: u32,
-    /// Intra-op threads for the backend (0 = its default).
-    pub threads: usize,
+    /// How ONNX Runtime runs the model (threads, spinning, optimisation).
+    pub runtime: RuntimeOptions,
+    /// The input's shape on a model with dynamic height and width.
+    pub letterbox: LetterboxMode,
 }
 
 impl Default for DetectConfig {
     fn default() -> Self {
-        Self { decode: DecodeParams::default(), input_size: 640, threads: 0 }
+        Self { decode: DecodeParams::default(), input_size: 640, runtime: RuntimeOptions::default(), letterbox: LetterboxMode::default() }
     }
+}
+
+/// The stride every YOLO input side is a multiple of (its coarsest feature map is 1/32 of the input).
+pub const INPUT_STRIDE: u32 = 32;
+
+/// The input's shape on a model with dynamic height and width (a fixed-size model takes its own).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
+#[serde(rename_all = "snake_case")]
+pub enum LetterboxMode {
+    /// The smallest stride-32 rectangle holding the image scaled to the input size, as Ultralytics'
+    /// predictor does (`LetterBox(auto=True)`): 480×640 for a 3:4 photo, 384×640 for 16:9.
+    #[default]
+    Rect,
+    /// Always the square `input_size`×`input_size` (Ultralytics' `auto=False`).
+    Square,
 }
 
 /// How [`PoseEstimator::detect_views`] searches the sampled views.
@@ -116,7 +134,7 @@ fn clip_point(x: f32, y: f32, w: f32, h: f32) -> (f32, f32) {
 impl PoseEstimator {
     /// Loads a model file with a backend.
     pub fn load(path: &Path, backend: BackendChoice, config: DetectConfig) -> Result<Self, VisionError> {
-        let model = load_model(path, backend, config.threads)?;
+        let model = load_model(path, backend, &config.runtime)?;
         Self::new(model, config)
     }
 
@@ -143,10 +161,22 @@ impl PoseEstimator {
         &self.config
     }
 
-    /// The full-size model input (width, height): the model's own when fixed, else `input_size`.
+    /// The full-size model input (width, height): the model's own when fixed, else `input_size`
+    /// square (with [`LetterboxMode::Rect`] the largest input; see [`PoseEstimator::geometry`]).
     pub fn input_size(&self) -> (u32, u32) {
         let spec = self.model.input_spec();
         (spec.width.unwrap_or(self.config.input_size), spec.height.unwrap_or(self.config.input_size))
+    }
+
+    /// Where an image of `width`×`height` lands in the model input at `size` (the full input size,
+    /// or the ranking size): the model's fixed input when it has one, else the rect or square
+    /// letterbox of [`DetectConfig::letterbox`].
+    pub fn geometry(&self, width: u32, height: u32, size: u32) -> LetterboxGeometry {
+        let spec = self.model.input_spec();
+        match (spec.width, spec.height, self.config.letterbox) {
+            (None, None, LetterboxMode::Rect) => LetterboxGeometry::rect(width, height, size, INPUT_STRIDE),
+            (w, h, _) => LetterboxGeometry::new(width, height, w.unwrap_or(size), h.unwrap_or(size)),
+        }
     }
 
     fn dynamic_size(&self) -> bool {
@@ -155,11 +185,16 @@ impl PoseEstimator {
     }
 
     /// Builds a model input batch: one slot per view (`None` = the robot's own view), each the
-    /// image letterboxed (and warped) to `width`×`height`. Returns the batch and the letterbox
-    /// geometry, which every slot shares.
-    pub fn prepare(&self, image: &RgbImage, views: &[Option<&Homography>], width: u32, height: u32) -> (Array4<f32>, LetterboxGeometry) {
+    /// image letterboxed (and warped) as `geometry` says (from [`PoseEstimator::geometry`]; every
+    /// view has the image's size, so the slots share one shape). Returns the batch and the geometry.
+    pub fn prepare(
+        &self,
+        image: &RgbImage,
+        views: &[Option<&Homography>],
+        geometry: LetterboxGeometry,
+    ) -> (Array4<f32>, LetterboxGeometry) {
+        let (width, height) = (geometry.input_width, geometry.input_height);
         let mut batch = Array4::<f32>::zeros((views.len(), 3, height as usize, width as usize));
-        let geometry = LetterboxGeometry::new(image.width(), image.height(), width, height);
         for (mut slot, view) in batch.axis_iter_mut(Axis(0)).zip(views) {
             if let Some(buf) = slot.as_slice_mut() {
                 fill_input(image, *view, &geometry, buf);
@@ -197,25 +232,22 @@ impl PoseEstimator {
 
     /// Detects persons in the robot's own view (no warp), in the image's pixels.
     pub fn detect(&mut self, image: &RgbImage) -> Result<Vec<Person>, VisionError> {
-        let (w, h) = self.input_size();
-        let views = [None];
-        let (batch, geom) = self.prepare(image, &views, w, h);
-        let out = self.infer(batch.view())?;
-        Ok(self.postprocess(&out, &geom, &views).pop().unwrap_or_default())
+        Ok(self.run_views(image, &[None], self.config.input_size)?.pop().unwrap_or_default())
     }
 
     /// Detects persons in the image warped by `view` (source pixels → virtual pixels, the virtual
     /// image having the source's size), in the warped image's pixels: what the model sees when the
     /// camera is moved as `view` says. Used by the pitch-robustness experiment.
     pub fn detect_warped(&mut self, image: &RgbImage, view: &Homography) -> Result<Vec<Person>, VisionError> {
-        let (w, h) = self.input_size();
-        let (batch, geom) = self.prepare(image, &[Some(view)], w, h);
+        let geometry = self.geometry(image.width(), image.height(), self.config.input_size);
+        let (batch, geom) = self.prepare(image, &[Some(view)], geometry);
         let out = self.infer(batch.view())?;
         Ok(self.postprocess(&out, &geom, &[None]).pop().unwrap_or_default())
     }
 
-    fn run_views(&mut self, image: &RgbImage, views: &[Option<&Homography>], w: u32, h: u32) -> Result<Vec<Vec<Person>>, VisionError> {
-        let (batch, geom) = self.prepare(image, views, w, h);
+    fn run_views(&mut self, image: &RgbImage, views: &[Option<&Homography>], size: u32) -> Result<Vec<Vec<Person>>, VisionError> {
+        let geometry = self.geometry(image.width(), image.height(), size);
+        let (batch, geom) = self.prepare(image, views, geometry);
         let out = self.infer(batch.view())?;
         Ok(self.postprocess(&out, &geom, views))
     }
@@ -240,6 +272,7 @@ impl PoseEstimator {
         }
         let homs: Vec<Option<&Homography>> = views.iter().map(|v| Some(&v.homography)).collect();
         let (w, h) = self.input_size();
+        let full = self.config.input_size;
         let ranked = match search {
             ViewSearch::Ranked { rank_input_size } if self.dynamic_size() && rank_input_size < w.min(h) => {
                 if rank_input_size == 0 || !rank_input_size.is_multiple_of(32) {
@@ -253,18 +286,18 @@ impl PoseEstimator {
         };
         let (view_scores, persons_of_best, best) = match ranked {
             None => {
-                let per_view = self.run_views(image, &homs, w, h)?;
+                let per_view = self.run_views(image, &homs, full)?;
                 let scores: Vec<f32> = per_view.iter().map(|p| criterion.score(p)).collect();
                 let best = argmax(&scores);
                 let persons = best.map(|i| per_view[i].clone()).unwrap_or_default();
                 (scores, persons, best)
             }
             Some(size) => {
-                let per_view = self.run_views(image, &homs, size, size)?;
+                let per_view = self.run_views(image, &homs, size)?;
                 let scores: Vec<f32> = per_view.iter().map(|p| criterion.score(p)).collect();
                 // Nothing at the reduced size: look at the middle view at full size.
                 let pick = argmax(&scores).unwrap_or(views.len() / 2);
-                let full = self.run_views(image, &[homs[pick]], w, h)?.pop().unwrap_or_default();
+                let full = self.run_views(image, &[homs[pick]], full)?.pop().unwrap_or_default();
                 let best = if full.is_empty() { None } else { Some(pick) };
                 (scores, full, best)
             }

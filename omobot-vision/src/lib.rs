@@ -17,20 +17,21 @@ mod fall_mlp;
 mod image_io;
 mod locate;
 mod posture;
+mod prefetch;
 mod preprocess;
 mod rotation;
 mod runtime;
 mod scores;
 
 pub use annotate::{FONT_BYTES, annotate, save_png};
-pub use backend::{BackendChoice, InputSpec, MAX_MODEL_BYTES, PoseModel, load_model};
+pub use backend::{BackendChoice, GraphOptimization, InputSpec, MAX_MODEL_BYTES, PoseModel, RuntimeOptions, load_model};
 pub use decode::{DecodeParams, decode_predictions, nms};
 pub use detector::{
     AimSearch, ClassifierKind, FallDetector, FallDetectorBuilder, FrameDetection, FramePoses, HumanView, MAX_VIEWS, Pov, ViewPolicy,
     load_fall_mlp, person_in_view,
 };
 pub use error::{Cause, DecodeError, VisionError};
-pub use estimator::{DetectConfig, PoseEstimator, SearchKind, ViewChoice, ViewDetection, ViewSearch};
+pub use estimator::{DetectConfig, INPUT_STRIDE, LetterboxMode, PoseEstimator, SearchKind, ViewChoice, ViewDetection, ViewSearch};
 pub use fall::{FallClassifier, FallDecision, FallRules, SideCheck, Verdict};
 pub use fall_mlp::{
     DenseLayer, EMBEDDED_MLP_JSON, EMBEDDED_PAPER_MLP_JSON, FallMlp, MAX_HIDDEN_LAYERS, MAX_LAYER_WIDTH, MLP_ARCHITECTURE, MLP_FORMAT,
@@ -41,6 +42,7 @@ pub use locate::{
     DEFAULT_MLP, DEFAULT_MODEL, MLP_ENV, MODEL_DIR_ENV, MODEL_ENV, PAPER_MLP, locate_mlp, locate_model, locate_paper_mlp, model_dirs,
 };
 pub use posture::{POSTURE_FEATURES, POSTURE_INPUTS, posture_features};
+pub use prefetch::{MAX_PREFETCH_DEPTH, Prefetch, Prefetched};
 pub use preprocess::{LetterboxGeometry, PAD_VALUE, fill_input, warp_image};
 pub use rotation::{QuarterTurn, RotationFallback, merge_rotated, rotate_frame, unrotate_person, unrotate_point};
 pub use runtime::{find_onnxruntime, loaded_library};

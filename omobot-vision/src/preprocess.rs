@@ -54,6 +54,40 @@ impl LetterboxGeometry {
         Self { src_width, src_height, input_width, input_height, resized_width, resized_height, pad_left, pad_top, gain }
     }
 
+    /// Ultralytics' rect letterbox (`LetterBox(auto=True)`, what its predictor uses on a model with
+    /// dynamic height and width): scaled as into a `size`×`size` square, but padded only up to the
+    /// next multiple of `stride` on each axis, so the input is the smallest stride-aligned
+    /// rectangle holding the resized image. `size` and `stride` must be positive with `size` a
+    /// multiple of `stride` for the input to be stride-aligned (640 and 32 in Ultralytics).
+    ///
+    /// Boxes map back with Ultralytics' `scale_boxes` gain, `min(input_h / src_h, input_w / src_w)`.
+    ///
+    /// ```
+    /// use omobot_vision::LetterboxGeometry;
+    /// // bus.jpg, 810×1080: 480×640, no padding at all.
+    /// let g = LetterboxGeometry::rect(810, 1080, 640, 32);
+    /// assert_eq!((g.input_width, g.input_height, g.pad_left, g.pad_top), (480, 640, 0, 0));
+    /// // zidane.jpg, 1280×720: resized to 640×360, padded to 640×384 (12 px top and bottom).
+    /// let g = LetterboxGeometry::rect(1280, 720, 640, 32);
+    /// assert_eq!((g.input_width, g.input_height, g.resized_height, g.pad_top), (640, 384, 360, 12));
+    /// ```
+    pub fn rect(src_width: u32, src_height: u32, size: u32, stride: u32) -> Self {
+        let stride = stride.max(1);
+        let size = size.max(stride);
+        let (sw, sh) = (f64::from(src_width.max(1)), f64::from(src_height.max(1)));
+        let r = (f64::from(size) / sh).min(f64::from(size) / sw);
+        let resized_width = ((sw * r).round() as u32).clamp(1, size);
+        let resized_height = ((sh * r).round() as u32).clamp(1, size);
+        let input_width = resized_width + (size - resized_width) % stride;
+        let input_height = resized_height + (size - resized_height) % stride;
+        let dw = f64::from(input_width - resized_width) / 2.0;
+        let dh = f64::from(input_height - resized_height) / 2.0;
+        let pad_left = (dw - 0.1).round().max(0.0) as u32;
+        let pad_top = (dh - 0.1).round().max(0.0) as u32;
+        let gain = (f64::from(input_height) / sh).min(f64::from(input_width) / sw);
+        Self { src_width, src_height, input_width, input_height, resized_width, resized_height, pad_left, pad_top, gain }
+    }
+
     /// Maps a point of the model input back into source-image pixels, as Ultralytics' `scale_boxes`
     /// (subtract the padding, divide by the gain; not clipped).
     pub fn input_to_source(&self, x: f32, y: f32) -> (f32, f32) {
@@ -269,6 +303,26 @@ mod tests {
         // Odd padding: 1000×999 → 640×639, 0 top (round(0.5 - 0.1) = 0).
         let g = LetterboxGeometry::new(1000, 999, 640, 640);
         assert_eq!((g.resized_height, g.pad_top), (639, 0));
+    }
+
+    #[test]
+    fn rect_inputs_are_the_smallest_stride_aligned_rectangle() {
+        for (w, h) in [(810u32, 1080u32), (1280, 720), (1000, 999), (1000, 701), (3, 2000), (2000, 3), (640, 640), (17, 13)] {
+            let g = LetterboxGeometry::rect(w, h, 640, 32);
+            assert_eq!((g.input_width % 32, g.input_height % 32), (0, 0), "{w}×{h}");
+            assert!(g.input_width.max(g.input_height) == 640, "{w}×{h}: the long side fills the size");
+            assert!(g.input_width - g.resized_width < 32 && g.input_height - g.resized_height < 32, "{w}×{h}");
+            assert!(g.pad_left + g.resized_width <= g.input_width && g.pad_top + g.resized_height <= g.input_height);
+            // The square letterbox of the same image resizes it identically.
+            let sq = LetterboxGeometry::new(w, h, 640, 640);
+            assert_eq!((g.resized_width, g.resized_height), (sq.resized_width, sq.resized_height), "{w}×{h}");
+        }
+        // 1000×701 at r = 0.64: 640×449, padded by 31 to 480 (15 top, 16 bottom as Ultralytics' round(15.5 ∓ 0.1)).
+        let g = LetterboxGeometry::rect(1000, 701, 640, 32);
+        assert_eq!((g.input_height, g.resized_height, g.pad_top), (480, 449, 15));
+        let (x, y) = g.input_to_source(320.0, 15.0);
+        assert_relative_eq!(x, 500.0, epsilon = 1e-3);
+        assert_relative_eq!(y, 0.0, epsilon = 1e-3);
     }
 
     #[test]

@@ -3,7 +3,7 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
-use omobot_vision::{BackendChoice, VisionError, load_model};
+use omobot_vision::{BackendChoice, RuntimeOptions, VisionError, load_model};
 
 #[path = "../../tests/common/mod.rs"]
 mod common;
@@ -61,7 +61,7 @@ fn refused(choice: BackendChoice, bytes: &[u8], expect: &str) -> bool {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("not-pose.onnx");
     std::fs::write(&path, bytes).unwrap();
-    match load_model(&path, choice, 1) {
+    match load_model(&path, choice, &RuntimeOptions { threads: 1, ..Default::default() }) {
         Err(VisionError::RuntimeNotFound { .. }) => common::require(false, "ONNX Runtime (ORT_DYLIB_PATH)"),
         Err(VisionError::UnsupportedModel(m)) => {
             assert!(m.contains(expect) && m.contains("not a 17-keypoint YOLO pose model"), "{m}");
@@ -94,6 +94,6 @@ fn non_pose_models_are_refused_at_load_by_tract() {
 #[test]
 fn model_files_must_be_regular_files() {
     let dir = tempfile::tempdir().unwrap();
-    let e = load_model(dir.path(), BackendChoice::Auto, 1).err().expect("a folder is not a model");
+    let e = load_model(dir.path(), BackendChoice::Auto, &RuntimeOptions::default()).err().expect("a folder is not a model");
     assert!(matches!(e, VisionError::ModelFile { source: omobot_core::FileError::NotRegular { .. }, .. }), "{e:?}");
 }
