@@ -9,8 +9,8 @@ use clap::Args;
 use indicatif::ProgressBar;
 use omobot_core::{LaserScan, ViewpointConfig, VirtualPitch};
 use omobot_vision::{
-    BackendChoice, ClassifierKind, DecodeParams, DetectConfig, FallClassifier, FallDetector, FallRules, FrameDetection, HumanView, Pov,
-    Prefetch, RotationFallback, SearchKind, Verdict, ViewPolicy, ViewSearch, annotate, load_fall_mlp, save_png,
+    AimSearch, BackendChoice, ClassifierKind, DecodeParams, DetectConfig, FallClassifier, FallDetector, FallRules, FrameDetection, HumanView, Pov,
+    Prefetch, RotationFallback, SearchKind, Verdict, ViewCriterion, ViewPolicy, ViewSearch, annotate, load_fall_mlp, save_png,
 };
 use serde::Serialize;
 
@@ -63,6 +63,16 @@ pub struct DetectArgs {
     /// Ranking input size for --search ranked.
     #[arg(long, default_value_t = 320)]
     rank_size: u32,
+    /// How --pov human ranks its views.
+    #[arg(long, value_enum, default_value = "best-score")]
+    view_criterion: ViewCriterion,
+    /// Aim heights of the virtual camera tried with each plane distance for --pov human (1 = aim
+    /// as --pitch-deg says; more multiplies the views, at most 64 in all).
+    #[arg(long, default_value_t = 1)]
+    aim_heights: usize,
+    /// Range of the aim heights above the floor, metres.
+    #[arg(long, num_args = 2, value_names = ["MIN", "MAX"], default_values_t = [0.15, 0.9])]
+    aim_range_m: Vec<f64>,
     /// Minimum person score to report.
     #[arg(long, default_value_t = 0.25)]
     score: f32,
@@ -140,6 +150,8 @@ fn policy(args: &DetectArgs) -> anyhow::Result<ViewPolicy> {
         range_m,
         camera_yaw_rad: args.camera_yaw_deg.to_radians(),
         search: ViewSearch::new(args.search, args.rank_size),
+        criterion: args.view_criterion,
+        aim: AimSearch { count: args.aim_heights, min_m: args.aim_range_m[0], max_m: args.aim_range_m[1] },
         viewpoint: ViewpointConfig {
             robot_camera_height_m: args.robot_height_m,
             virtual_camera_height_m: args.human_height_m,
@@ -150,7 +162,7 @@ fn policy(args: &DetectArgs) -> anyhow::Result<ViewPolicy> {
         },
         ..HumanView::default()
     };
-    view.validate()?;
+    view.validate().context("--range-m / --samples / --aim-heights / --aim-range-m")?;
     Ok(ViewPolicy::Human(view))
 }
 

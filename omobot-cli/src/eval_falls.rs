@@ -11,7 +11,7 @@ use omobot_vision::{ClassifierKind, Pov, locate_model};
 use plotters::prelude::*;
 
 use crate::cli_args::{DatasetArgs, PoseArgs, dedup};
-use crate::plot::{finish, init_fonts, plot_err};
+use crate::plot::{finish, init_fonts, plot_err, write_png};
 use crate::progress::BarProgress;
 
 #[derive(Args)]
@@ -138,48 +138,49 @@ fn plot_accuracy(report: &EvalReport, path: &Path) -> anyhow::Result<()> {
         }
     }
     let width = (300 + 160 * models.len() * kinds.len().max(1)).clamp(700, 2400) as u32;
-    let root = BitMapBackend::new(path, (width, 560)).into_drawing_area();
-    root.fill(&WHITE).map_err(plot_err(path))?;
-    let n = models.len() as f64;
-    let mut chart = ChartBuilder::on(&root)
-        .caption(format!("fall detection accuracy, {} images", report.dataset.images_selected), ("sans-serif", 20))
-        .margin(15)
-        .x_label_area_size(50)
-        .y_label_area_size(55)
-        .build_cartesian_2d(0.0..n, 0.0..1.05f64)
-        .map_err(plot_err(path))?;
-    let labels: Vec<String> = models.iter().map(|m| m.to_string()).collect();
-    chart
-        .configure_mesh()
-        .disable_x_mesh()
-        .x_labels(models.len().max(1) * 2 + 1)
-        .x_label_formatter(&|x| {
-            let i = x.floor() as usize;
-            if (x - x.floor() - 0.5).abs() < 0.26 && i < labels.len() { labels[i].clone() } else { String::new() }
-        })
-        .y_desc("accuracy")
-        .draw()
-        .map_err(plot_err(path))?;
-    let palette = [RGBColor(31, 119, 180), RGBColor(174, 199, 232), RGBColor(214, 39, 40), RGBColor(255, 152, 150)];
-    let slot = 0.8 / kinds.len().max(1) as f64;
-    for (k, (pov, clf)) in kinds.iter().enumerate() {
-        let colour = palette[k % palette.len()];
-        let bars: Vec<(f64, f64)> = report
-            .variants
-            .iter()
-            .filter(|v| &v.pov == pov && &v.classifier == clf)
-            .filter_map(|v| models.iter().position(|m| *m == v.model).map(|i| (i as f64 + 0.1 + slot * k as f64, v.metrics.accuracy)))
-            .collect();
-        chart
-            .draw_series(bars.iter().map(|&(x, a)| Rectangle::new([(x, 0.0), (x + slot * 0.92, a)], colour.filled())))
-            .map_err(plot_err(path))?
-            .label(format!("{pov} view, {clf}"))
-            .legend(move |(x, y)| Rectangle::new([(x, y - 6), (x + 14, y + 6)], colour.filled()));
-        chart
-            .draw_series(bars.iter().map(|&(x, a)| {
-                Text::new(format!("{:.0}", 100.0 * a), (x + slot * 0.2, (a + 0.035).min(1.04)), ("sans-serif", 14).into_font())
-            }))
+    write_png(path, (width, 560), |root| {
+        root.fill(&WHITE).map_err(plot_err(path))?;
+        let n = models.len() as f64;
+        let mut chart = ChartBuilder::on(root)
+            .caption(format!("fall detection accuracy, {} images", report.dataset.images_selected), ("sans-serif", 20))
+            .margin(15)
+            .x_label_area_size(50)
+            .y_label_area_size(55)
+            .build_cartesian_2d(0.0..n, 0.0..1.05f64)
             .map_err(plot_err(path))?;
-    }
-    finish(&mut chart, &root, SeriesLabelPosition::LowerRight, path)
+        let labels: Vec<String> = models.iter().map(|m| m.to_string()).collect();
+        chart
+            .configure_mesh()
+            .disable_x_mesh()
+            .x_labels(models.len().max(1) * 2 + 1)
+            .x_label_formatter(&|x| {
+                let i = x.floor() as usize;
+                if (x - x.floor() - 0.5).abs() < 0.26 && i < labels.len() { labels[i].clone() } else { String::new() }
+            })
+            .y_desc("accuracy")
+            .draw()
+            .map_err(plot_err(path))?;
+        let palette = [RGBColor(31, 119, 180), RGBColor(174, 199, 232), RGBColor(214, 39, 40), RGBColor(255, 152, 150)];
+        let slot = 0.8 / kinds.len().max(1) as f64;
+        for (k, (pov, clf)) in kinds.iter().enumerate() {
+            let colour = palette[k % palette.len()];
+            let bars: Vec<(f64, f64)> = report
+                .variants
+                .iter()
+                .filter(|v| &v.pov == pov && &v.classifier == clf)
+                .filter_map(|v| models.iter().position(|m| *m == v.model).map(|i| (i as f64 + 0.1 + slot * k as f64, v.metrics.accuracy)))
+                .collect();
+            chart
+                .draw_series(bars.iter().map(|&(x, a)| Rectangle::new([(x, 0.0), (x + slot * 0.92, a)], colour.filled())))
+                .map_err(plot_err(path))?
+                .label(format!("{pov} view, {clf}"))
+                .legend(move |(x, y)| Rectangle::new([(x, y - 6), (x + 14, y + 6)], colour.filled()));
+            chart
+                .draw_series(bars.iter().map(|&(x, a)| {
+                    Text::new(format!("{:.0}", 100.0 * a), (x + slot * 0.2, (a + 0.035).min(1.04)), ("sans-serif", 14).into_font())
+                }))
+                .map_err(plot_err(path))?;
+        }
+        finish(&mut chart, root, SeriesLabelPosition::LowerRight, path)
+    })
 }

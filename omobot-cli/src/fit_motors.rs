@@ -8,7 +8,7 @@ use clap::Args;
 use omobot_drive::{HyperbolaFit, ModelForm, MotorLog, WHEEL_NAMES, WheelMotorModels};
 use plotters::prelude::*;
 
-use crate::plot::{init_fonts, plot_err};
+use crate::plot::{init_fonts, plot_err, write_png};
 
 #[derive(Args)]
 pub struct FitMotorsArgs {
@@ -68,35 +68,36 @@ fn table(log: &MotorLog, m: &WheelMotorModels) -> String {
 
 fn plot(log: &MotorLog, m: &WheelMotorModels, path: &Path) -> anyhow::Result<()> {
     init_fonts();
-    let root = BitMapBackend::new(path, (1200, 900)).into_drawing_area();
-    root.fill(&WHITE).map_err(plot_err(path))?;
-    let areas = root.split_evenly((2, 2));
-    for (w, area) in areas.iter().enumerate() {
-        let mut chart = ChartBuilder::on(area)
-            .caption(format!("wheel {} ({})", w + 1, WHEEL_NAMES[w]), ("sans-serif", 22))
-            .margin(10)
-            .x_label_area_size(35)
-            .y_label_area_size(45)
-            .build_cartesian_2d(-260f64..260f64, -4.5f64..4.5f64)
-            .map_err(plot_err(path))?;
-        chart.configure_mesh().x_desc("PWM").y_desc("speed (rad/s)").draw().map_err(plot_err(path))?;
-        chart
-            .draw_series(log.samples.iter().map(|s| Circle::new((s.pwm[w], s.speed_rad_s[w]), 3, BLUE.filled())))
-            .map_err(plot_err(path))?
-            .label("logged")
-            .legend(|(x, y)| Circle::new((x, y), 3, BLUE.filled()));
-        let model = m.wheels[w];
-        for sign in [1.0, -1.0] {
-            let curve = (0..=205).map(|k| sign * (50.0 + f64::from(k))).map(|u| (u, model.speed_for_pwm(u)));
-            let series = chart.draw_series(LineSeries::new(curve, RED.stroke_width(2))).map_err(plot_err(path))?;
-            if sign > 0.0 {
-                series.label("fit").legend(|(x, y)| PathElement::new([(x, y), (x + 20, y)], RED.stroke_width(2)));
+    write_png(path, (1200, 900), |root| {
+        root.fill(&WHITE).map_err(plot_err(path))?;
+        let areas = root.split_evenly((2, 2));
+        for (w, area) in areas.iter().enumerate() {
+            let mut chart = ChartBuilder::on(area)
+                .caption(format!("wheel {} ({})", w + 1, WHEEL_NAMES[w]), ("sans-serif", 22))
+                .margin(10)
+                .x_label_area_size(35)
+                .y_label_area_size(45)
+                .build_cartesian_2d(-260f64..260f64, -4.5f64..4.5f64)
+                .map_err(plot_err(path))?;
+            chart.configure_mesh().x_desc("PWM").y_desc("speed (rad/s)").draw().map_err(plot_err(path))?;
+            chart
+                .draw_series(log.samples.iter().map(|s| Circle::new((s.pwm[w], s.speed_rad_s[w]), 3, BLUE.filled())))
+                .map_err(plot_err(path))?
+                .label("logged")
+                .legend(|(x, y)| Circle::new((x, y), 3, BLUE.filled()));
+            let model = m.wheels[w];
+            for sign in [1.0, -1.0] {
+                let curve = (0..=205).map(|k| sign * (50.0 + f64::from(k))).map(|u| (u, model.speed_for_pwm(u)));
+                let series = chart.draw_series(LineSeries::new(curve, RED.stroke_width(2))).map_err(plot_err(path))?;
+                if sign > 0.0 {
+                    series.label("fit").legend(|(x, y)| PathElement::new([(x, y), (x + 20, y)], RED.stroke_width(2)));
+                }
             }
+            chart.configure_series_labels().border_style(BLACK).draw().map_err(plot_err(path))?;
         }
-        chart.configure_series_labels().border_style(BLACK).draw().map_err(plot_err(path))?;
-    }
-    root.present().map_err(plot_err(path))?;
-    Ok(())
+        root.present().map_err(plot_err(path))?;
+        Ok(())
+    })
 }
 
 /// One plot file per log: `plot` itself for one log; else `STEM-LOGSTEM.EXT` beside it, with

@@ -15,7 +15,7 @@ use omobot_patrol::{
 use omobot_vision::{BackendChoice, ClassifierKind, Pov};
 use plotters::prelude::*;
 
-use crate::plot::{finish, init_fonts, plot_err};
+use crate::plot::{finish, init_fonts, plot_err, write_png};
 use crate::sim_world::SimWorldArgs;
 
 #[derive(Args)]
@@ -176,73 +176,76 @@ fn plot<B: RobotBackend>(patrol: &Patrol<B>, reports: &[RoundReport], truth: &Si
     let (x0, y0, x1, y1) = map.bounds_m();
     let scale = 900.0 / (x1 - x0).max(y1 - y0);
     let size = (((x1 - x0) * scale) as u32 + 80, ((y1 - y0) * scale) as u32 + 80);
-    let root = BitMapBackend::new(path, size).into_drawing_area();
-    root.fill(&WHITE).map_err(plot_err(path))?;
-    let mut chart = ChartBuilder::on(&root)
-        .margin(10)
-        .x_label_area_size(30)
-        .y_label_area_size(40)
-        .build_cartesian_2d(x0..x1, y0..y1)
-        .map_err(plot_err(path))?;
-    chart.configure_mesh().disable_mesh().x_desc("x (m)").y_desc("y (m)").draw().map_err(plot_err(path))?;
-    let r = map.resolution_m;
-    let grey = RGBColor(60, 60, 60);
-    let unknown = RGBColor(200, 200, 200);
-    chart
-        .draw_series((0..map.height).flat_map(|j| (0..map.width).map(move |i| (i, j))).filter_map(|(i, j)| {
-            let (cx, cy) = map.centre_of(i, j);
-            let colour = match map.get(i, j) {
-                omobot_patrol::Cell::Occupied => grey,
-                omobot_patrol::Cell::Unknown => unknown,
-                omobot_patrol::Cell::Free => return None,
-            };
-            Some(Rectangle::new([(cx - r / 2.0, cy - r / 2.0), (cx + r / 2.0, cy + r / 2.0)], colour.filled()))
-        }))
-        .map_err(plot_err(path))?;
-    if let Some(w) = &truth.world {
-        // What the map does not show (a blocked doorway).
-        chart
-            .draw_series(
-                (0..w.truth.height)
-                    .flat_map(|j| (0..w.truth.width).map(move |i| (i, j)))
-                    .filter(|&(i, j)| w.truth.get(i, j) == omobot_patrol::Cell::Occupied && map.get(i, j) != omobot_patrol::Cell::Occupied)
-                    .map(|(i, j)| {
-                        let (cx, cy) = w.truth.centre_of(i, j);
-                        Rectangle::new([(cx - r / 2.0, cy - r / 2.0), (cx + r / 2.0, cy + r / 2.0)], RGBColor(150, 60, 0).filled())
-                    }),
-            )
+    write_png(path, size, |root| {
+        root.fill(&WHITE).map_err(plot_err(path))?;
+        let mut chart = ChartBuilder::on(root)
+            .margin(10)
+            .x_label_area_size(30)
+            .y_label_area_size(40)
+            .build_cartesian_2d(x0..x1, y0..y1)
             .map_err(plot_err(path))?;
-        for p in &w.people {
-            let colour = if p.state == omobot_patrol::PersonState::Fallen { RED } else { GREEN };
-            chart
-                .draw_series(p.circles().into_iter().map(|(x, y, _)| Circle::new((x, y), 6, colour.filled())))
-                .map_err(plot_err(path))?
-                .label(format!("{} ({:?})", p.name, p.state).to_lowercase())
-                .legend(move |(x, y)| Circle::new((x + 8, y), 5, colour.filled()));
-        }
-    }
-    if !truth.trajectory.is_empty() {
+        chart.configure_mesh().disable_mesh().x_desc("x (m)").y_desc("y (m)").draw().map_err(plot_err(path))?;
+        let r = map.resolution_m;
+        let grey = RGBColor(60, 60, 60);
+        let unknown = RGBColor(200, 200, 200);
         chart
-            .draw_series(LineSeries::new(truth.trajectory.iter().copied(), BLUE.stroke_width(2)))
+            .draw_series((0..map.height).flat_map(|j| (0..map.width).map(move |i| (i, j))).filter_map(|(i, j)| {
+                let (cx, cy) = map.centre_of(i, j);
+                let colour = match map.get(i, j) {
+                    omobot_patrol::Cell::Occupied => grey,
+                    omobot_patrol::Cell::Unknown => unknown,
+                    omobot_patrol::Cell::Free => return None,
+                };
+                Some(Rectangle::new([(cx - r / 2.0, cy - r / 2.0), (cx + r / 2.0, cy + r / 2.0)], colour.filled()))
+            }))
+            .map_err(plot_err(path))?;
+        if let Some(w) = &truth.world {
+            // What the map does not show (a blocked doorway).
+            chart
+                .draw_series(
+                    (0..w.truth.height)
+                        .flat_map(|j| (0..w.truth.width).map(move |i| (i, j)))
+                        .filter(|&(i, j)| {
+                            w.truth.get(i, j) == omobot_patrol::Cell::Occupied && map.get(i, j) != omobot_patrol::Cell::Occupied
+                        })
+                        .map(|(i, j)| {
+                            let (cx, cy) = w.truth.centre_of(i, j);
+                            Rectangle::new([(cx - r / 2.0, cy - r / 2.0), (cx + r / 2.0, cy + r / 2.0)], RGBColor(150, 60, 0).filled())
+                        }),
+                )
+                .map_err(plot_err(path))?;
+            for p in &w.people {
+                let colour = if p.state == omobot_patrol::PersonState::Fallen { RED } else { GREEN };
+                chart
+                    .draw_series(p.circles().into_iter().map(|(x, y, _)| Circle::new((x, y), 6, colour.filled())))
+                    .map_err(plot_err(path))?
+                    .label(format!("{} ({:?})", p.name, p.state).to_lowercase())
+                    .legend(move |(x, y)| Circle::new((x + 8, y), 5, colour.filled()));
+            }
+        }
+        if !truth.trajectory.is_empty() {
+            chart
+                .draw_series(LineSeries::new(truth.trajectory.iter().copied(), BLUE.stroke_width(2)))
+                .map_err(plot_err(path))?
+                .label("true path")
+                .legend(|(x, y)| PathElement::new([(x, y), (x + 16, y)], BLUE.stroke_width(2)));
+        }
+        let est: Vec<(f64, f64)> = reports.iter().flat_map(|r| r.trajectory.iter().map(|t| (t.1, t.2))).collect();
+        chart
+            .draw_series(LineSeries::new(est, RGBColor(255, 140, 0).stroke_width(1)))
             .map_err(plot_err(path))?
-            .label("true path")
-            .legend(|(x, y)| PathElement::new([(x, y), (x + 16, y)], BLUE.stroke_width(2)));
-    }
-    let est: Vec<(f64, f64)> = reports.iter().flat_map(|r| r.trajectory.iter().map(|t| (t.1, t.2))).collect();
-    chart
-        .draw_series(LineSeries::new(est, RGBColor(255, 140, 0).stroke_width(1)))
-        .map_err(plot_err(path))?
-        .label("estimated path")
-        .legend(|(x, y)| PathElement::new([(x, y), (x + 16, y)], RGBColor(255, 140, 0)));
-    let lm = patrol_landmarks(patrol.landmarks());
-    chart
-        .draw_series(lm.iter().map(|(name, x, y)| {
-            EmptyElement::at((*x, *y))
-                + Cross::new((0, 0), 6, BLACK.stroke_width(2))
-                + Text::new(name.clone(), (6, -14), ("sans-serif", 15))
-        }))
-        .map_err(plot_err(path))?;
-    finish(&mut chart, &root, SeriesLabelPosition::UpperRight, path)
+            .label("estimated path")
+            .legend(|(x, y)| PathElement::new([(x, y), (x + 16, y)], RGBColor(255, 140, 0)));
+        let lm = patrol_landmarks(patrol.landmarks());
+        chart
+            .draw_series(lm.iter().map(|(name, x, y)| {
+                EmptyElement::at((*x, *y))
+                    + Cross::new((0, 0), 6, BLACK.stroke_width(2))
+                    + Text::new(name.clone(), (6, -14), ("sans-serif", 15))
+            }))
+            .map_err(plot_err(path))?;
+        finish(&mut chart, root, SeriesLabelPosition::UpperRight, path)
+    })
 }
 
 fn patrol_landmarks(l: &Landmarks) -> Vec<(String, f64, f64)> {

@@ -1,6 +1,14 @@
-//! Shared set-up for PNG plots: the embedded font registered once for plotters.
+//! Shared set-up for PNG plots: the embedded font registered once for plotters, and drawing a plot
+//! in memory and writing it as a PNG file.
 
+use std::io::Write;
+use std::path::Path;
 use std::sync::Once;
+
+use anyhow::Context;
+use image::ImageEncoder;
+use plotters::coord::Shift;
+use plotters::prelude::{BitMapBackend, DrawingArea, IntoDrawingArea};
 
 static FONT: Once = Once::new();
 
@@ -30,5 +38,39 @@ where
     use plotters::style::{BLACK, WHITE};
     chart.configure_series_labels().position(position).background_style(WHITE).border_style(BLACK).draw().map_err(plot_err(path))?;
     root.present().map_err(plot_err(path))?;
+    Ok(())
+}
+
+/// Draws a plot of `size` (width, height) pixels in memory with `draw`, then writes it to `path` as
+/// an RGB PNG. The file only ever appears whole: it is written under a hidden temporary name in the
+/// same folder and renamed, so a failed plot leaves no partial file (and keeps an older one).
+pub fn write_png<F>(path: &Path, size: (u32, u32), draw: F) -> anyhow::Result<()>
+where
+    F: FnOnce(&DrawingArea<BitMapBackend<'_>, Shift>) -> anyhow::Result<()>,
+{
+    let (width, height) = size;
+    let mut rgb = vec![0u8; 3 * width as usize * height as usize];
+    {
+        let root = BitMapBackend::with_buffer(&mut rgb, size).into_drawing_area();
+        draw(&root)?;
+        root.present().map_err(plot_err(path))?;
+    }
+    let mut png = Vec::new();
+    image::codecs::png::PngEncoder::new(&mut png)
+        .write_image(&rgb, width, height, image::ExtendedColorType::Rgb8)
+        .with_context(|| format!("encoding the plot {} as PNG", path.display()))?;
+    write_whole(path, &png)
+}
+
+/// Writes `bytes` to a temporary file beside `path` and renames it to `path`.
+fn write_whole(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
+    let name = path.file_name().with_context(|| format!("writing the plot {}: not a file name", path.display()))?;
+    let tmp = path.with_file_name(format!(".{}.{}.tmp", name.to_string_lossy(), std::process::id()));
+    let written = std::fs::File::create(&tmp).and_then(|mut f| f.write_all(bytes));
+    let placed = written.and_then(|()| std::fs::rename(&tmp, path));
+    if let Err(e) = placed {
+        let _ = std::fs::remove_file(&tmp);
+        return Err(anyhow::Error::new(e).context(format!("writing the plot {}", path.display())));
+    }
     Ok(())
 }

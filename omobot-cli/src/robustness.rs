@@ -13,7 +13,7 @@ use plotters::prelude::*;
 
 use crate::cli_args::parse_range;
 use crate::input_files::read_text;
-use crate::plot::{finish, init_fonts, plot_err};
+use crate::plot::{finish, init_fonts, plot_err, write_png};
 use crate::progress::BarProgress;
 
 /// The largest annotation file read, bytes (256 MiB).
@@ -116,32 +116,33 @@ pub fn run(args: RobustnessArgs) -> anyhow::Result<ExitCode> {
 
 fn plot(rows: &[PitchRow], shown: &[usize], path: &Path, distance_m: f64) -> anyhow::Result<()> {
     init_fonts();
-    let root = BitMapBackend::new(path, (900, 560)).into_drawing_area();
-    root.fill(&WHITE).map_err(plot_err(path))?;
-    let max_deg = rows.iter().map(|r| r.pitch_deg).fold(1.0, f64::max);
-    let min_deg = rows.iter().map(|r| r.pitch_deg).fold(0.0, f64::min);
-    let mut chart = ChartBuilder::on(&root)
-        .caption(format!("pose under a camera pitched down by θ (plane at {distance_m} m)"), ("sans-serif", 20))
-        .margin(15)
-        .x_label_area_size(45)
-        .y_label_area_size(55)
-        .build_cartesian_2d(min_deg..max_deg, 0.0..1.02f64)
-        .map_err(plot_err(path))?;
-    chart.configure_mesh().x_desc("pitch θ (degrees)").y_desc("score").draw().map_err(plot_err(path))?;
-    let colours = [RGBColor(31, 119, 180), RGBColor(44, 160, 44), RGBColor(148, 103, 189)];
-    for (k, &i) in shown.iter().enumerate() {
-        let c = colours[k % colours.len()];
-        let t = rows.first().map_or(0.0, |r| r.thresholds[i]);
+    write_png(path, (900, 560), |root| {
+        root.fill(&WHITE).map_err(plot_err(path))?;
+        let max_deg = rows.iter().map(|r| r.pitch_deg).fold(1.0, f64::max);
+        let min_deg = rows.iter().map(|r| r.pitch_deg).fold(0.0, f64::min);
+        let mut chart = ChartBuilder::on(root)
+            .caption(format!("pose under a camera pitched down by θ (plane at {distance_m} m)"), ("sans-serif", 20))
+            .margin(15)
+            .x_label_area_size(45)
+            .y_label_area_size(55)
+            .build_cartesian_2d(min_deg..max_deg, 0.0..1.02f64)
+            .map_err(plot_err(path))?;
+        chart.configure_mesh().x_desc("pitch θ (degrees)").y_desc("score").draw().map_err(plot_err(path))?;
+        let colours = [RGBColor(31, 119, 180), RGBColor(44, 160, 44), RGBColor(148, 103, 189)];
+        for (k, &i) in shown.iter().enumerate() {
+            let c = colours[k % colours.len()];
+            let t = rows.first().map_or(0.0, |r| r.thresholds[i]);
+            chart
+                .draw_series(LineSeries::new(rows.iter().map(|r| (r.pitch_deg, r.f1[i])), c.stroke_width(2)))
+                .map_err(plot_err(path))?
+                .label(format!("pose F1 (OKS ≥ 0.5), score ≥ {t:.2}"))
+                .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], c.stroke_width(2)));
+        }
         chart
-            .draw_series(LineSeries::new(rows.iter().map(|r| (r.pitch_deg, r.f1[i])), c.stroke_width(2)))
+            .draw_series(LineSeries::new(rows.iter().map(|r| (r.pitch_deg, r.box_ap50)), RED.stroke_width(3)))
             .map_err(plot_err(path))?
-            .label(format!("pose F1 (OKS ≥ 0.5), score ≥ {t:.2}"))
-            .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], c.stroke_width(2)));
-    }
-    chart
-        .draw_series(LineSeries::new(rows.iter().map(|r| (r.pitch_deg, r.box_ap50)), RED.stroke_width(3)))
-        .map_err(plot_err(path))?
-        .label("box AP50")
-        .legend(|(x, y)| PathElement::new([(x, y), (x + 20, y)], RED.stroke_width(3)));
-    finish(&mut chart, &root, SeriesLabelPosition::LowerLeft, path)
+            .label("box AP50")
+            .legend(|(x, y)| PathElement::new([(x, y), (x + 20, y)], RED.stroke_width(3)));
+        finish(&mut chart, root, SeriesLabelPosition::LowerLeft, path)
+    })
 }

@@ -14,7 +14,7 @@ use plotters::prelude::*;
 use serde::Serialize;
 
 use crate::data_path::data_file;
-use crate::plot::{finish, init_fonts, plot_err};
+use crate::plot::{finish, init_fonts, plot_err, write_png};
 
 #[derive(Clone, Copy, ValueEnum, PartialEq, Eq)]
 pub enum Which {
@@ -91,33 +91,34 @@ fn plot(exp: &CircleExperiment, runs: &[CircleRun], path: &std::path::Path) -> a
     init_fonts();
     let r = exp.radius_m;
     let extent = runs.iter().flat_map(|run| run.path_m.iter()).fold(r * 1.3, |m, (x, y)| m.max(x.abs()).max((y - r).abs()));
-    let root = BitMapBackend::new(path, (900, 900)).into_drawing_area();
-    root.fill(&WHITE).map_err(plot_err(path))?;
-    let mut chart = ChartBuilder::on(&root)
-        .caption(format!("circle r = {r} m, {} m/s, open loop", exp.speed_m_s), ("sans-serif", 24))
-        .margin(15)
-        .x_label_area_size(40)
-        .y_label_area_size(50)
-        .build_cartesian_2d(-extent..extent, (r - extent)..(r + extent))
-        .map_err(plot_err(path))?;
-    chart.configure_mesh().x_desc("x (m)").y_desc("y (m)").draw().map_err(plot_err(path))?;
-    let circle = (0..=360).map(|d| {
-        let a = f64::from(d).to_radians();
-        (r * a.sin(), r - r * a.cos())
-    });
-    chart
-        .draw_series(LineSeries::new(circle, BLACK.stroke_width(2)))
-        .map_err(plot_err(path))?
-        .label("desired")
-        .legend(|(x, y)| PathElement::new([(x, y), (x + 20, y)], BLACK));
-    for (run, colour) in runs.iter().zip([RED, BLUE]) {
+    write_png(path, (900, 900), |root| {
+        root.fill(&WHITE).map_err(plot_err(path))?;
+        let mut chart = ChartBuilder::on(root)
+            .caption(format!("circle r = {r} m, {} m/s, open loop", exp.speed_m_s), ("sans-serif", 24))
+            .margin(15)
+            .x_label_area_size(40)
+            .y_label_area_size(50)
+            .build_cartesian_2d(-extent..extent, (r - extent)..(r + extent))
+            .map_err(plot_err(path))?;
+        chart.configure_mesh().x_desc("x (m)").y_desc("y (m)").draw().map_err(plot_err(path))?;
+        let circle = (0..=360).map(|d| {
+            let a = f64::from(d).to_radians();
+            (r * a.sin(), r - r * a.cos())
+        });
         chart
-            .draw_series(LineSeries::new(run.path_m.iter().copied(), colour.stroke_width(2)))
+            .draw_series(LineSeries::new(circle, BLACK.stroke_width(2)))
             .map_err(plot_err(path))?
-            .label(format!("{} (RMS {:.3} m)", run.controller.name(), run.errors.rms_deviation_m))
-            .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], colour));
-    }
-    finish(&mut chart, &root, SeriesLabelPosition::MiddleRight, path)
+            .label("desired")
+            .legend(|(x, y)| PathElement::new([(x, y), (x + 20, y)], BLACK));
+        for (run, colour) in runs.iter().zip([RED, BLUE]) {
+            chart
+                .draw_series(LineSeries::new(run.path_m.iter().copied(), colour.stroke_width(2)))
+                .map_err(plot_err(path))?
+                .label(format!("{} (RMS {:.3} m)", run.controller.name(), run.errors.rms_deviation_m))
+                .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], colour));
+        }
+        finish(&mut chart, root, SeriesLabelPosition::MiddleRight, path)
+    })
 }
 
 pub fn run(args: TrajectoryArgs) -> anyhow::Result<ExitCode> {

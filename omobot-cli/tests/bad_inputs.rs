@@ -51,6 +51,22 @@ fn fixture(name: &str) -> PathBuf {
     fixtures().join(name)
 }
 
+/// The simulator's photos for rounds that must end in a confirmed fall: bus.jpg as the upright
+/// photo and bus.jpg turned a quarter clockwise as the fallen one (three people lying, each
+/// scored ≈ 0.88). The stick figures of `datasets/examples` sit at the pose model's score
+/// threshold and flip with the letterbox's padding, so a fall test cannot rest on them.
+fn fall_photos() -> &'static Path {
+    static DIR: OnceLock<PathBuf> = OnceLock::new();
+    DIR.get_or_init(|| {
+        let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("bad_inputs_photos");
+        std::fs::create_dir_all(&dir).unwrap();
+        let bus = common::root().join("assets/images/bus.jpg");
+        std::fs::copy(&bus, dir.join("bus.jpg")).unwrap();
+        image::open(&bus).unwrap().rotate90().save(dir.join("fall-bus.png")).unwrap();
+        dir
+    })
+}
+
 fn stderr(out: &Output) -> String {
     String::from_utf8_lossy(&out.stderr).into_owned()
 }
@@ -164,7 +180,7 @@ fn regression_unwritable_outbox_falls_back_and_the_patrol_goes_on() {
         .arg("--people")
         .arg(fixture("people-fallen.json"))
         .arg("--images")
-        .arg(common::root().join("datasets/examples/folders"))
+        .arg(fall_photos())
         .args(["--alert-to", "responder@example.org", "--rounds", "1"])
         .arg("--fallback-outbox")
         .arg(&fallback)
@@ -495,7 +511,7 @@ fn regression_patrol_never_prints_debug_queued() {
         .arg("--people")
         .arg(fixture("people-fallen.json"))
         .arg("--images")
-        .arg(common::root().join("datasets/examples/folders"))
+        .arg(fall_photos())
         .args(["--alert-to", "responder@example.org", "--rounds", "1", "--out"])
         .arg(dir.path())
         .output()
