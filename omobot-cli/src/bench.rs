@@ -17,7 +17,7 @@ use std::time::{Duration, Instant};
 
 use anyhow::Context;
 use clap::Args;
-use omobot_eval::{Contender, UltralyticsWorker, compare_with_ultralytics};
+use omobot_eval::{Contender, UltralyticsWorker, VersusTiming, compare_with_ultralytics};
 use omobot_vision::{
     BackendChoice, DetectConfig, FallDetector, GraphOptimization, HumanView, LetterboxMode, RotationFallback, RuntimeOptions, ViewPolicy,
     ViewSearch, load_rgb,
@@ -75,6 +75,10 @@ pub struct BenchArgs {
     /// Untimed runs per image and contender before the timed ones (--vs-ultralytics).
     #[arg(long, default_value_t = 2)]
     warmup: usize,
+    /// Idle milliseconds before each timed run (--vs-ultralytics), so that the previous
+    /// contender's spinning threads are not timed against the next one.
+    #[arg(long, default_value_t = 100)]
+    pause_ms: u64,
     #[command(flatten)]
     runtime: RuntimeArgs,
 }
@@ -307,16 +311,17 @@ fn versus(args: &BenchArgs, model: &std::path::Path, python: &std::path::Path) -
         contenders.push(Contender { name, detector });
     }
     println!(
-        "Ultralytics predictor ({}) vs omobot detect ({}), {} images, {} warm-up + {} timed runs each, alternating; model {}",
+        "Ultralytics predictor ({}) vs omobot detect ({}), {} images, {} warm-up + {} timed runs each, alternating, {} ms apart; model {}",
         worker.versions,
         contenders.first().map_or("?", |c| c.detector.backend_name()),
         images.len(),
         args.warmup,
         args.iterations,
+        args.pause_ms,
         model.display()
     );
-    let report =
-        compare_with_ultralytics(&mut worker, &mut contenders, &images, args.warmup, args.iterations.max(1), &BarProgress::default())?;
+    let timing = VersusTiming { warmup: args.warmup, iterations: args.iterations.max(1), pause: Duration::from_millis(args.pause_ms) };
+    let report = compare_with_ultralytics(&mut worker, &mut contenders, &images, timing, &BarProgress::default())?;
     drop(worker);
     let names = report.contenders.join(" / ");
     let few = report.images.len() <= 10;

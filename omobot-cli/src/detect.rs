@@ -9,8 +9,9 @@ use clap::Args;
 use indicatif::ProgressBar;
 use omobot_core::{LaserScan, ViewpointConfig, VirtualPitch};
 use omobot_vision::{
-    AimSearch, BackendChoice, ClassifierKind, DecodeParams, DetectConfig, FallClassifier, FallDetector, FallRules, FrameDetection, HumanView, Pov,
-    Prefetch, RotationFallback, SearchKind, Verdict, ViewCriterion, ViewPolicy, ViewSearch, annotate, load_fall_mlp, save_png,
+    AimSearch, BackendChoice, ClassifierKind, DecodeParams, DetectConfig, FallClassifier, FallDetector, FallRules, FrameDetection,
+    HumanView, Pov, Prefetch, RotationFallback, SearchKind, Verdict, ViewCriterion, ViewPolicy, ViewSearch, annotate, load_fall_mlp,
+    save_png,
 };
 use serde::Serialize;
 

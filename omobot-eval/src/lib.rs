@@ -58,5 +58,6 @@ pub use robustness::{MAX_PITCH_DEG, PitchRow, RobustnessError, RobustnessPlan, R
 pub use split::{GroupSplit, Part, Selection, Subset};
 pub use train_fall::{ExtraUse, FallTraining, FallTrainingError, FallTrainingPlan, PairCounts, ValImages, train_fall_mlp};
 pub use versus::{
-    Contender, ImageTimes, MAX_VERSUS_IMAGES, MAX_VERSUS_ITERATIONS, UltralyticsWorker, VersusError, VersusReport, compare_with_ultralytics,
+    Contender, ImageTimes, MAX_VERSUS_IMAGES, MAX_VERSUS_ITERATIONS, UltralyticsWorker, VersusError, VersusReport, VersusTiming,
+    compare_with_ultralytics,
 };

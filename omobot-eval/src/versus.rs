@@ -193,16 +193,32 @@ impl VersusReport {
     }
 }
 
-/// Times Ultralytics and every contender on each image, `warmup` untimed then `iterations` timed
-/// runs each, alternating. Progress counts images.
+/// How [`compare_with_ultralytics`] times.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct VersusTiming {
+    /// Untimed runs per image and contender first.
+    pub warmup: usize,
+    /// Timed runs per image and contender.
+    pub iterations: usize,
+    /// Idle time before each run, so that one contender's idle threads (ONNX Runtime's pool
+    /// spins for a while after a run unless told not to, as in Ultralytics) have stopped before
+    /// the next contender starts.
+    pub pause: Duration,
+}
+
+/// Times Ultralytics and every contender on each image, `timing.warmup` untimed then
+/// `timing.iterations` timed runs each, alternating. Progress counts images.
 pub fn compare_with_ultralytics(
     worker: &mut UltralyticsWorker,
     contenders: &mut [Contender],
     images: &[PathBuf],
-    warmup: usize,
-    iterations: usize,
+    timing: VersusTiming,
     progress: &dyn Progress,
 ) -> Result<VersusReport, VersusError> {
+    let VersusTiming { warmup, iterations, pause } = timing;
+    if pause > Duration::from_secs(10) {
+        return Err(VersusError::Invalid("the pause between runs is at most 10 s".into()));
+    }
     if images.is_empty() || images.len() > MAX_VERSUS_IMAGES {
         return Err(VersusError::Invalid(format!("{} images; 1..={MAX_VERSUS_IMAGES} can be compared", images.len())));
     }
@@ -216,12 +232,14 @@ pub fn compare_with_ultralytics(
         let mut ours: Vec<Vec<Duration>> = vec![Vec::with_capacity(iterations); contenders.len()];
         let (mut ultra_persons, mut our_persons) = (0usize, vec![0usize; contenders.len()]);
         for round in 0..warmup + iterations {
+            std::thread::sleep(pause);
             let (t, n) = worker.predict(image)?;
             ultra_persons = n;
             if round >= warmup {
                 ultra.push(t);
             }
             for (i, c) in contenders.iter_mut().enumerate() {
+                std::thread::sleep(pause);
                 let fail = |source| VersusError::Omobot { contender: c.name.clone(), image: image.clone(), source: Box::new(source) };
                 let t0 = Instant::now();
                 let frame = load_rgb(image).map_err(fail)?;

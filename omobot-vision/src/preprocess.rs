@@ -157,7 +157,7 @@ fn sample_bordered(src: &RgbImage, x: f32, y: f32) -> [f32; 3] {
 pub fn fill_input(src: &RgbImage, view: Option<&Homography>, geometry: &LetterboxGeometry, out: &mut [f32]) {
     let (iw, ih) = (geometry.input_width as usize, geometry.input_height as usize);
     let plane = iw * ih;
-    if out.len() != 3 * plane || src.width() == 0 || src.height() == 0 {
+    if out.len() != 3 * plane || src.width() == 0 || src.height() == 0 || plane == 0 {
         return;
     }
     let pad = f32::from(PAD_VALUE) / 255.0;
@@ -165,42 +165,60 @@ pub fn fill_input(src: &RgbImage, view: Option<&Homography>, geometry: &Letterbo
     let inv = view.map(|h| *h.inverse().matrix());
     let sx = f64::from(geometry.src_width) / f64::from(geometry.resized_width);
     let sy = f64::from(geometry.src_height) / f64::from(geometry.resized_height);
+    let x_start = geometry.pad_left as usize;
+    let y_start = geometry.pad_top as usize;
+    // The plain letterbox's bilinear taps, shared by every band. The letterbox never overflows
+    // the input; the bounds keep a malformed geometry from panicking.
+    let taps_xy = match inv {
+        Some(_) => None,
+        None => Some((
+            taps((geometry.resized_width as usize).min(iw.saturating_sub(x_start)), sx, src.width()),
+            taps((geometry.resized_height as usize).min(ih.saturating_sub(y_start)), sy, src.height()),
+        )),
+    };
+    let job = Band { src, geometry, inv: inv.as_ref(), taps: taps_xy.as_ref(), sx, sy };
     let (r, rest) = out.split_at_mut(plane);
     let (g, b) = rest.split_at_mut(plane);
-    let x_start = geometry.pad_left as usize;
-    let x_end = (x_start + geometry.resized_width as usize).min(iw);
-    let y_start = geometry.pad_top as usize;
-    let y_end = (y_start + geometry.resized_height as usize).min(ih);
-    let Some(inv) = inv else {
-        fill_resized(src, geometry, sx, sy, [r, g, b]);
-        return;
-    };
-    for y in y_start..y_end {
-        let vy = ((y - y_start) as f64 + 0.5) * sy - 0.5;
-        let row = y * iw;
-        for x in x_start..x_end {
-            let vx = ((x - x_start) as f64 + 0.5) * sx - 0.5;
-            let p = inv * Vector3::new(vx, vy, 1.0);
-            if p.z.abs() < 1e-12 {
-                continue;
+    // Rows are independent: large inputs are filled in bands on every core (the model waits for
+    // the input anyway), each band into its own rows of the three planes.
+    let bands = if plane >= MIN_BAND_PIXELS * 2 { parallelism().min(ih) } else { 1 };
+    let rows_per_band = ih.div_ceil(bands.max(1));
+    std::thread::scope(|scope| {
+        let (mut r, mut g, mut b) = (r, g, b);
+        let mut first_row = 0;
+        while first_row < ih {
+            let end_row = (first_row + rows_per_band).min(ih);
+            let n = (end_row - first_row) * iw;
+            let (r_band, r_rest) = std::mem::take(&mut r).split_at_mut(n);
+            let (g_band, g_rest) = std::mem::take(&mut g).split_at_mut(n);
+            let (b_band, b_rest) = std::mem::take(&mut b).split_at_mut(n);
+            (r, g, b) = (r_rest, g_rest, b_rest);
+            let rows = first_row..end_row;
+            let band = (rows, [r_band, g_band, b_band]);
+            if end_row == ih {
+                job.fill(band);
+            } else {
+                // The band goes to the thread only once it runs; if no thread can be had, it is
+                // filled here instead.
+                let (hand_over, receive) = std::sync::mpsc::channel();
+                let spawned = std::thread::Builder::new().spawn_scoped(scope, move || {
+                    if let Ok(band) = receive.recv() {
+                        job.fill(band);
+                    }
+                });
+                match spawned {
+                    Ok(_) => {
+                        if let Err(std::sync::mpsc::SendError(band)) = hand_over.send(band) {
+                            job.fill(band);
+                        }
+                    }
+                    Err(_) => job.fill(band),
+                }
             }
-            let q = Point2::new(p.x / p.z, p.y / p.z);
-            if !(q.x.is_finite() && q.y.is_finite())
-                || q.x < -1.0
-                || q.y < -1.0
-                || q.x > f64::from(src.width())
-                || q.y > f64::from(src.height())
-            {
-                continue;
-            }
-            let rgb = sample_bordered(src, q.x as f32, q.y as f32);
-            r[row + x] = rgb[0] / 255.0;
-            g[row + x] = rgb[1] / 255.0;
-            b[row + x] = rgb[2] / 255.0;
+            first_row = end_row;
         }
-    }
+    });
 }
-
 /// The image as the virtual camera of `view` (source pixels → virtual pixels) sees it, at the
 /// source's size: each output pixel is mapped through H⁻¹ into the source and sampled bilinearly;
 /// pixels that fall outside the source are padding ([`PAD_VALUE`]). The same resampling as
@@ -241,34 +259,103 @@ fn taps(count: usize, scale: f64, src_len: u32) -> Vec<(usize, usize, f32)> {
         .collect()
 }
 
-/// The plain letterbox: separable bilinear resize with precomputed taps, straight into the planes.
-fn fill_resized(src: &RgbImage, geometry: &LetterboxGeometry, sx: f64, sy: f64, planes: [&mut [f32]; 3]) {
-    let iw = geometry.input_width as usize;
-    let (x_start, y_start) = (geometry.pad_left as usize, geometry.pad_top as usize);
-    let ih = geometry.input_height as usize;
-    // The letterbox never overflows the input; the bounds keep a malformed geometry from panicking.
-    let cols = taps((geometry.resized_width as usize).min(iw.saturating_sub(x_start)), sx, src.width());
-    let rows = taps((geometry.resized_height as usize).min(ih.saturating_sub(y_start)), sy, src.height());
-    let raw = src.as_raw();
-    let stride = src.width() as usize * 3;
-    let [r, g, b] = planes;
-    let scale = 1.0 / 255.0;
-    for (j, &(y0, y1, fy)) in rows.iter().enumerate() {
-        let row0 = &raw[y0 * stride..(y0 + 1) * stride];
-        let row1 = &raw[y1 * stride..(y1 + 1) * stride];
-        let out = (y_start + j) * iw + x_start;
-        let (ro, go, bo) = (&mut r[out..out + cols.len()], &mut g[out..out + cols.len()], &mut b[out..out + cols.len()]);
-        for (i, &(x0, x1, fx)) in cols.iter().enumerate() {
-            let (a, c) = (x0 * 3, x1 * 3);
-            let mut px = [0.0f32; 3];
-            for (ch, p) in px.iter_mut().enumerate() {
-                let top = f32::from(row0[a + ch]) + fx * (f32::from(row0[c + ch]) - f32::from(row0[a + ch]));
-                let bottom = f32::from(row1[a + ch]) + fx * (f32::from(row1[c + ch]) - f32::from(row1[a + ch]));
-                *p = (top + fy * (bottom - top)) * scale;
+/// Inputs smaller than twice this many pixels are filled on one thread.
+const MIN_BAND_PIXELS: usize = 64 * 1024;
+
+/// The cores to fill an input on (at most 4), asked once.
+fn parallelism() -> usize {
+    static CORES: std::sync::OnceLock<usize> = std::sync::OnceLock::new();
+    *CORES.get_or_init(|| std::thread::available_parallelism().map_or(1, |n| n.get()).clamp(1, 4))
+}
+
+/// Bilinear taps of the plain letterbox: columns, then rows.
+type Taps = (Vec<(usize, usize, f32)>, Vec<(usize, usize, f32)>);
+
+/// Rows of the model input with their slices of the R, G and B planes (starting at the first row).
+type BandRows<'a> = (std::ops::Range<usize>, [&'a mut [f32]; 3]);
+
+/// What every band of one [`fill_input`] shares.
+#[derive(Clone, Copy)]
+struct Band<'a> {
+    src: &'a RgbImage,
+    geometry: &'a LetterboxGeometry,
+    /// Virtual-view pixels → source pixels, for a warped input.
+    inv: Option<&'a nalgebra::Matrix3<f64>>,
+    /// The plain letterbox's taps (no warp).
+    taps: Option<&'a Taps>,
+    sx: f64,
+    sy: f64,
+}
+
+impl Band<'_> {
+    /// Fills the input rows `rows` into `planes` (which begin at row `rows.start`).
+    fn fill(&self, (rows, planes): BandRows<'_>) {
+        match (self.inv, self.taps) {
+            (Some(inv), _) => self.fill_warped(inv, rows, planes),
+            (None, Some(taps)) => self.fill_resized(taps, rows, planes),
+            (None, None) => {}
+        }
+    }
+
+    /// The warp fused with the letterbox: each input pixel back through the letterbox and H⁻¹.
+    fn fill_warped(&self, inv: &nalgebra::Matrix3<f64>, rows: std::ops::Range<usize>, [r, g, b]: [&mut [f32]; 3]) {
+        let (src, geometry) = (self.src, self.geometry);
+        let iw = geometry.input_width as usize;
+        let x_start = geometry.pad_left as usize;
+        let x_end = (x_start + geometry.resized_width as usize).min(iw);
+        let y_start = geometry.pad_top as usize;
+        let y_end = (y_start + geometry.resized_height as usize).min(geometry.input_height as usize);
+        let (src_w, src_h) = (f64::from(src.width()), f64::from(src.height()));
+        for y in rows.start.max(y_start)..rows.end.min(y_end) {
+            let vy = ((y - y_start) as f64 + 0.5) * self.sy - 0.5;
+            let row = (y - rows.start) * iw;
+            for x in x_start..x_end {
+                let vx = ((x - x_start) as f64 + 0.5) * self.sx - 0.5;
+                let p = inv * Vector3::new(vx, vy, 1.0);
+                if p.z.abs() < 1e-12 {
+                    continue;
+                }
+                let q = Point2::new(p.x / p.z, p.y / p.z);
+                if !(q.x.is_finite() && q.y.is_finite()) || q.x < -1.0 || q.y < -1.0 || q.x > src_w || q.y > src_h {
+                    continue;
+                }
+                let rgb = sample_bordered(src, q.x as f32, q.y as f32);
+                r[row + x] = rgb[0] / 255.0;
+                g[row + x] = rgb[1] / 255.0;
+                b[row + x] = rgb[2] / 255.0;
             }
-            ro[i] = px[0];
-            go[i] = px[1];
-            bo[i] = px[2];
+        }
+    }
+
+    /// The plain letterbox: separable bilinear resize with precomputed taps, straight into the planes.
+    fn fill_resized(&self, (cols, row_taps): &Taps, rows: std::ops::Range<usize>, [r, g, b]: [&mut [f32]; 3]) {
+        let (src, geometry) = (self.src, self.geometry);
+        let iw = geometry.input_width as usize;
+        let (x_start, y_start) = (geometry.pad_left as usize, geometry.pad_top as usize);
+        let raw = src.as_raw();
+        let stride = src.width() as usize * 3;
+        let scale = 1.0 / 255.0;
+        for (j, &(y0, y1, fy)) in row_taps.iter().enumerate() {
+            let y = y_start + j;
+            if !rows.contains(&y) {
+                continue;
+            }
+            let row0 = &raw[y0 * stride..(y0 + 1) * stride];
+            let row1 = &raw[y1 * stride..(y1 + 1) * stride];
+            let out = (y - rows.start) * iw + x_start;
+            let (ro, go, bo) = (&mut r[out..out + cols.len()], &mut g[out..out + cols.len()], &mut b[out..out + cols.len()]);
+            for (i, &(x0, x1, fx)) in cols.iter().enumerate() {
+                let (a, c) = (x0 * 3, x1 * 3);
+                let mut px = [0.0f32; 3];
+                for (ch, p) in px.iter_mut().enumerate() {
+                    let top = f32::from(row0[a + ch]) + fx * (f32::from(row0[c + ch]) - f32::from(row0[a + ch]));
+                    let bottom = f32::from(row1[a + ch]) + fx * (f32::from(row1[c + ch]) - f32::from(row1[a + ch]));
+                    *p = (top + fy * (bottom - top)) * scale;
+                }
+                ro[i] = px[0];
+                go[i] = px[1];
+                bo[i] = px[2];
+            }
         }
     }
 }
@@ -323,6 +410,35 @@ mod tests {
         let (x, y) = g.input_to_source(320.0, 15.0);
         assert_relative_eq!(x, 500.0, epsilon = 1e-3);
         assert_relative_eq!(y, 0.0, epsilon = 1e-3);
+    }
+
+    /// One pass over every row, as `fill_input` did before it split the rows into bands.
+    fn fill_in_one_band(src: &RgbImage, view: Option<&Homography>, g: &LetterboxGeometry) -> Vec<f32> {
+        let (iw, ih) = (g.input_width as usize, g.input_height as usize);
+        let mut out = vec![f32::from(PAD_VALUE) / 255.0; 3 * iw * ih];
+        let inv = view.map(|h| *h.inverse().matrix());
+        let sx = f64::from(g.src_width) / f64::from(g.resized_width);
+        let sy = f64::from(g.src_height) / f64::from(g.resized_height);
+        let taps_xy = (taps(g.resized_width as usize, sx, src.width()), taps(g.resized_height as usize, sy, src.height()));
+        let band = Band { src, geometry: g, inv: inv.as_ref(), taps: inv.is_none().then_some(&taps_xy), sx, sy };
+        let (r, rest) = out.split_at_mut(iw * ih);
+        let (gr, b) = rest.split_at_mut(iw * ih);
+        band.fill((0..ih, [r, gr, b]));
+        out
+    }
+
+    #[test]
+    fn inputs_filled_in_bands_equal_one_pass() {
+        let src = RgbImage::from_fn(810, 1080, |x, y| image::Rgb([(x % 251) as u8, (y % 241) as u8, ((x * y) % 239) as u8]));
+        let tilt = Homography::new(Matrix3::new(1.0, 0.05, -20.0, 0.02, 0.9, 30.0, 1e-5, 2e-5, 1.0)).unwrap();
+        for g in [LetterboxGeometry::rect(810, 1080, 640, 32), LetterboxGeometry::new(810, 1080, 640, 640)] {
+            assert!((g.input_width * g.input_height) as usize >= 2 * MIN_BAND_PIXELS, "big enough to be split");
+            for view in [None, Some(&tilt)] {
+                let mut banded = vec![0.0; 3 * (g.input_width * g.input_height) as usize];
+                fill_input(&src, view, &g, &mut banded);
+                assert_eq!(banded, fill_in_one_band(&src, view, &g), "{}×{}, warped {}", g.input_width, g.input_height, view.is_some());
+            }
+        }
     }
 
     #[test]
