@@ -4,7 +4,6 @@
 //! merges repeats of one event, but a new kind of alert is never held back.
 
 use std::collections::BTreeMap;
-use std::io::Write;
 use std::path::{Path, PathBuf};
 
 use std::sync::{Arc, Mutex};
@@ -178,23 +177,7 @@ pub struct Outbox {
 }
 
 fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), OutboxError> {
-    let tmp = path.with_extension("tmp");
-    let written = (|| {
-        let mut f = std::fs::File::create(&tmp)?;
-        f.write_all(bytes)?;
-        f.sync_all()
-    })();
-    if let Err(source) = written {
-        let _ = std::fs::remove_file(&tmp);
-        return Err(OutboxError::Io { path: tmp, source });
-    }
-    std::fs::rename(&tmp, path).map_err(io_err(path))?;
-    if let Some(parent) = path.parent()
-        && let Ok(d) = std::fs::File::open(parent)
-    {
-        let _ = d.sync_all();
-    }
-    Ok(())
+    omobot_core::write_whole(path, bytes).map_err(io_err(path))
 }
 
 fn read_small(path: &Path) -> Option<Vec<u8>> {

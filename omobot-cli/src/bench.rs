@@ -17,7 +17,7 @@ use std::time::{Duration, Instant};
 
 use anyhow::Context;
 use clap::Args;
-use omobot_eval::{Contender, UltralyticsWorker, VersusTiming, compare_with_ultralytics};
+use omobot_eval::{Contender, UltralyticsWorker, VersusTiming, compare_with_ultralytics, median_duration};
 use omobot_vision::{
     BackendChoice, DetectConfig, FallDetector, GraphOptimization, HumanView, LetterboxMode, RotationFallback, RuntimeOptions, ViewPolicy,
     ViewSearch, load_rgb,
@@ -81,11 +81,6 @@ pub struct BenchArgs {
     pause_ms: u64,
     #[command(flatten)]
     runtime: RuntimeArgs,
-}
-
-fn median(mut v: Vec<Duration>) -> Duration {
-    v.sort();
-    v.get(v.len() / 2).copied().unwrap_or_default()
 }
 
 fn ms(d: Duration) -> f64 {
@@ -163,16 +158,16 @@ pub fn run(args: BenchArgs) -> anyhow::Result<ExitCode> {
         std::hint::black_box(ranked.detect(&img, None)?);
         k_rank.push(t.elapsed());
     }
-    let (bare, whole) = (median(bare), median(whole));
+    let (bare, whole) = (median_duration(bare), median_duration(whole));
     println!("stage                          ms");
     println!("image decode (excluded)   {:>8.2}", ms(decode_image));
-    println!("letterbox                 {:>8.2}", ms(median(pre)));
-    println!("warp+letterbox (1 view)   {:>8.2}", ms(median(warp)));
-    println!("inference                 {:>8.2}", ms(median(infer)));
-    println!("decode+NMS                {:>8.2}", ms(median(post)));
+    println!("letterbox                 {:>8.2}", ms(median_duration(pre)));
+    println!("warp+letterbox (1 view)   {:>8.2}", ms(median_duration(warp)));
+    println!("inference                 {:>8.2}", ms(median_duration(infer)));
+    println!("decode+NMS                {:>8.2}", ms(median_duration(post)));
     println!("bare inference (baseline) {:>8.2}", ms(bare));
     println!("pipeline, 1 view          {:>8.2}   ratio to bare inference {:.3}", ms(whole), ms(whole) / ms(bare));
-    let (k_exh, k_rank) = (median(k_exh), median(k_rank));
+    let (k_exh, k_rank) = (median_duration(k_exh), median_duration(k_rank));
     println!("K={} exhaustive (batched)  {:>8.2}   ratio to 1-view pipeline {:.2}", args.samples, ms(k_exh), ms(k_exh) / ms(whole));
     println!(
         "K={} ranked at {}         {:>8.2}   ratio to 1-view pipeline {:.2}",
@@ -234,6 +229,10 @@ pub fn run(args: BenchArgs) -> anyhow::Result<ExitCode> {
 fn runtime_variants(args: &BenchArgs, model: &std::path::Path, img: &image::RgbImage) -> anyhow::Result<()> {
     let base = args.runtime.apply(DetectConfig::default());
     let with = |runtime: RuntimeOptions| DetectConfig { runtime, ..base };
+    let other_shape = match base.letterbox {
+        LetterboxMode::Rect => LetterboxMode::Square,
+        LetterboxMode::Square => LetterboxMode::Rect,
+    };
     let variants: Vec<(String, DetectConfig)> = vec![
         ("as given".into(), base),
         (format!("spin_wait={}", !base.runtime.spin_wait), with(RuntimeOptions { spin_wait: !base.runtime.spin_wait, ..base.runtime })),
@@ -241,13 +240,7 @@ fn runtime_variants(args: &BenchArgs, model: &std::path::Path, img: &image::RgbI
         ("optimization=extended".into(), with(RuntimeOptions { optimization: GraphOptimization::Extended, ..base.runtime })),
         ("optimization=basic".into(), with(RuntimeOptions { optimization: GraphOptimization::Basic, ..base.runtime })),
         ("threads=1".into(), with(RuntimeOptions { threads: 1, ..base.runtime })),
-        (
-            format!("letterbox={}", if base.letterbox == LetterboxMode::Rect { "square" } else { "rect" }),
-            DetectConfig {
-                letterbox: if base.letterbox == LetterboxMode::Rect { LetterboxMode::Square } else { LetterboxMode::Rect },
-                ..base
-            },
-        ),
+        (format!("letterbox={other_shape:?}").to_lowercase(), DetectConfig { letterbox: other_shape, ..base }),
     ];
     let mut detectors = variants
         .iter()
@@ -264,7 +257,7 @@ fn runtime_variants(args: &BenchArgs, model: &std::path::Path, img: &image::RgbI
             t.push(t0.elapsed());
         }
     }
-    let medians: Vec<f64> = times.into_iter().map(|t| ms(median(t))).collect();
+    let medians: Vec<f64> = times.into_iter().map(|t| ms(median_duration(t))).collect();
     println!("runtime variant (1-view pipeline)         ms   ratio to `as given`");
     for ((name, _), m) in detectors.iter().zip(&medians) {
         println!("{name:<36} {m:>8.2}   {:.3}", m / medians[0]);

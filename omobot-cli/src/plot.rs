@@ -1,7 +1,6 @@
 //! Shared set-up for PNG plots: the embedded font registered once for plotters, and drawing a plot
 //! in memory and writing it as a PNG file.
 
-use std::io::Write;
 use std::path::Path;
 use std::sync::Once;
 
@@ -59,18 +58,5 @@ where
     image::codecs::png::PngEncoder::new(&mut png)
         .write_image(&rgb, width, height, image::ExtendedColorType::Rgb8)
         .with_context(|| format!("encoding the plot {} as PNG", path.display()))?;
-    write_whole(path, &png)
-}
-
-/// Writes `bytes` to a temporary file beside `path` and renames it to `path`.
-fn write_whole(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
-    let name = path.file_name().with_context(|| format!("writing the plot {}: not a file name", path.display()))?;
-    let tmp = path.with_file_name(format!(".{}.{}.tmp", name.to_string_lossy(), std::process::id()));
-    let written = std::fs::File::create(&tmp).and_then(|mut f| f.write_all(bytes));
-    let placed = written.and_then(|()| std::fs::rename(&tmp, path));
-    if let Err(e) = placed {
-        let _ = std::fs::remove_file(&tmp);
-        return Err(anyhow::Error::new(e).context(format!("writing the plot {}", path.display())));
-    }
-    Ok(())
+    omobot_core::write_whole(path, &png).with_context(|| format!("writing the plot {}", path.display()))
 }

@@ -1,12 +1,13 @@
-//! The one I/O function of omobot-core: reading a whole input file with a size bound, refusing
-//! what is not a regular file (a directory, a FIFO, `/dev/zero`). Every library reads its input
-//! files through [`read_bounded`] (or [`read_bounded_text`]), so no input can exhaust memory or
-//! block a reader forever, and every refusal states the bound.
+//! The file I/O of omobot-core: reading a whole input file with a size bound, refusing what is not
+//! a regular file (a directory, a FIFO, `/dev/zero`), and writing a whole file so that it only ever
+//! appears complete. Every library reads its input files through [`read_bounded`] (or
+//! [`read_bounded_text`]), so no input can exhaust memory or block a reader forever, and every
+//! refusal states the bound; files that must never be seen half-written go through [`write_whole`].
 //!
 //! Errors do not name the file: like [`std::io::Error`], a [`FileError`] is wrapped by the caller's
 //! error, which says what was being read and where.
 
-use std::io::Read;
+use std::io::{Read, Write};
 use std::path::Path;
 
 /// The bound of small configuration and side files (YAML, TOML, JSON: the robot's `omobot.yaml`,
@@ -140,6 +141,29 @@ pub fn read_bounded_text(path: &Path, max_bytes: u64) -> Result<String, FileErro
     String::from_utf8(read_bounded(path, max_bytes)?).map_err(FileError::NotUtf8)
 }
 
+/// Writes `bytes` as the file `path` so that the file only ever appears whole: written and synced
+/// under a hidden temporary name in the same folder (`.NAME.PID.tmp`), then renamed over `path`
+/// (an older file stays until then), and the folder synced. A failed write leaves no temporary
+/// file behind.
+pub fn write_whole(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
+    let name = path.file_name().ok_or_else(|| std::io::Error::new(std::io::ErrorKind::InvalidInput, "not a file name"))?;
+    let tmp = path.with_file_name(format!(".{}.{}.tmp", name.to_string_lossy(), std::process::id()));
+    let written = std::fs::File::create(&tmp).and_then(|mut f| {
+        f.write_all(bytes)?;
+        f.sync_all()
+    });
+    if let Err(e) = written.and_then(|()| std::fs::rename(&tmp, path)) {
+        let _ = std::fs::remove_file(&tmp);
+        return Err(e);
+    }
+    if let Some(parent) = path.parent().filter(|p| !p.as_os_str().is_empty())
+        && let Ok(dir) = std::fs::File::open(parent)
+    {
+        let _ = dir.sync_all();
+    }
+    Ok(())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -200,5 +224,18 @@ mod tests {
             return; // no mkfifo on this machine
         }
         assert!(matches!(read_bounded(&fifo, 1 << 20), Err(FileError::NotRegular { kind: "FIFO" })));
+    }
+
+    #[test]
+    fn a_whole_write_replaces_the_file_and_leaves_no_temporary() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("a.json");
+        write_whole(&path, b"old").unwrap();
+        write_whole(&path, b"new").unwrap();
+        assert_eq!(std::fs::read(&path).unwrap(), b"new");
+        assert!(write_whole(&dir.path().join("missing/a.json"), b"x").is_err());
+        let names: Vec<String> =
+            std::fs::read_dir(dir.path()).unwrap().flatten().map(|e| e.file_name().to_string_lossy().into_owned()).collect();
+        assert_eq!(names, vec!["a.json".to_string()]);
     }
 }

@@ -21,7 +21,7 @@ mod viewpoint;
 
 pub use angle::wrap_to_pi;
 pub use camera::{CameraError, Distortion, OMOBOT_CAMERA_HFOV_RAD, PinholeCamera};
-pub use file::{FileError, MAX_CONFIG_FILE_BYTES, read_bounded, read_bounded_text, regular_file_size};
+pub use file::{FileError, MAX_CONFIG_FILE_BYTES, read_bounded, read_bounded_text, regular_file_size, write_whole};
 pub use homography::{Homography, plane_induced_homography};
 pub use person::{BoxXyxy, COCO_KEYPOINT_NAMES, Keypoint, KeypointIndex, NUM_KEYPOINTS, Person, SKELETON};
 pub use scan::{LaserScan, RangeBounds, range_along, range_bounds_in_fov, scan_is_plausible};

@@ -59,5 +59,5 @@ pub use split::{GroupSplit, Part, Selection, Subset};
 pub use train_fall::{ExtraUse, FallTraining, FallTrainingError, FallTrainingPlan, PairCounts, ValImages, train_fall_mlp};
 pub use versus::{
     Contender, ImageTimes, MAX_VERSUS_IMAGES, MAX_VERSUS_ITERATIONS, UltralyticsWorker, VersusError, VersusReport, VersusTiming,
-    compare_with_ultralytics,
+    compare_with_ultralytics, median_duration,
 };

@@ -174,9 +174,14 @@ pub struct VersusReport {
     pub images: Vec<ImageTimes>,
 }
 
-fn median_ms(mut v: Vec<Duration>) -> f64 {
-    v.sort();
-    v.get(v.len() / 2).map_or(0.0, |d| d.as_secs_f64() * 1e3)
+/// The median of timed runs (the upper one of an even count; zero when there are none).
+pub fn median_duration(mut runs: Vec<Duration>) -> Duration {
+    runs.sort();
+    runs.get(runs.len() / 2).copied().unwrap_or_default()
+}
+
+fn median_ms(runs: Vec<Duration>) -> f64 {
+    median_duration(runs).as_secs_f64() * 1e3
 }
 
 /// The median of the finite `values` (0 when none).

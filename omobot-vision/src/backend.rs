@@ -53,7 +53,7 @@ impl std::str::FromStr for BackendChoice {
     }
 }
 
-/// How ONNX Runtime runs a session (tract takes only nothing of it: it runs on one thread).
+/// How ONNX Runtime runs a session (tract ignores it).
 ///
 /// The defaults are what measured best for a robot on a battery (`omobot bench --spin-wait`,
 /// `--no-memory-pattern`, `--optimization` compare them in one run): every graph optimisation,

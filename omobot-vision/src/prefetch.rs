@@ -45,10 +45,19 @@ impl Prefetch {
     /// consumer's thread as they are asked for (same order, same errors).
     pub fn new(paths: Vec<PathBuf>, depth: usize) -> Self {
         let (sender, receiver) = sync_channel(depth.clamp(1, MAX_PREFETCH_DEPTH));
-        let fallback = paths.clone();
-        match std::thread::Builder::new().name("omobot-prefetch".into()).spawn(move || decode_into(paths, &sender)) {
-            Ok(worker) => Self { receiver: Some(receiver), worker: Some(worker), inline: Vec::new().into_iter() },
-            Err(_) => Self { receiver: None, worker: None, inline: fallback.into_iter() },
+        // The paths go to the worker only once it runs, so a refused thread leaves them here.
+        let (hand_over, paths_in) = std::sync::mpsc::channel::<Vec<PathBuf>>();
+        let spawned = std::thread::Builder::new().name("omobot-prefetch".into()).spawn(move || {
+            if let Ok(paths) = paths_in.recv() {
+                decode_into(paths, &sender);
+            }
+        });
+        let Ok(worker) = spawned else {
+            return Self { receiver: None, worker: None, inline: paths.into_iter() };
+        };
+        match hand_over.send(paths) {
+            Ok(()) => Self { receiver: Some(receiver), worker: Some(worker), inline: Vec::new().into_iter() },
+            Err(std::sync::mpsc::SendError(paths)) => Self { receiver: None, worker: Some(worker), inline: paths.into_iter() },
         }
     }
 }

@@ -47,10 +47,8 @@ impl LetterboxGeometry {
         let gain = (ih / sh).min(iw / sw);
         let resized_width = ((sw * gain).round() as u32).clamp(1, input_width.max(1));
         let resized_height = ((sh * gain).round() as u32).clamp(1, input_height.max(1));
-        let dw = (iw - f64::from(resized_width)) / 2.0;
-        let dh = (ih - f64::from(resized_height)) / 2.0;
-        let pad_left = (dw - 0.1).round().max(0.0) as u32;
-        let pad_top = (dh - 0.1).round().max(0.0) as u32;
+        let pad_left = centred_pad(input_width, resized_width);
+        let pad_top = centred_pad(input_height, resized_height);
         Self { src_width, src_height, input_width, input_height, resized_width, resized_height, pad_left, pad_top, gain }
     }
 
@@ -80,10 +78,8 @@ impl LetterboxGeometry {
         let resized_height = ((sh * r).round() as u32).clamp(1, size);
         let input_width = resized_width + (size - resized_width) % stride;
         let input_height = resized_height + (size - resized_height) % stride;
-        let dw = f64::from(input_width - resized_width) / 2.0;
-        let dh = f64::from(input_height - resized_height) / 2.0;
-        let pad_left = (dw - 0.1).round().max(0.0) as u32;
-        let pad_top = (dh - 0.1).round().max(0.0) as u32;
+        let pad_left = centred_pad(input_width, resized_width);
+        let pad_top = centred_pad(input_height, resized_height);
         let gain = (f64::from(input_height) / sh).min(f64::from(input_width) / sw);
         Self { src_width, src_height, input_width, input_height, resized_width, resized_height, pad_left, pad_top, gain }
     }
@@ -94,6 +90,12 @@ impl LetterboxGeometry {
         let g = self.gain as f32;
         ((x - self.pad_left as f32) / g, (y - self.pad_top as f32) / g)
     }
+}
+
+/// The padding before a resized side inside an input side, as Ultralytics centres it
+/// (`round(d / 2 − 0.1)`: an odd remainder puts the extra pixel after).
+fn centred_pad(input: u32, resized: u32) -> u32 {
+    (f64::from(input.saturating_sub(resized)) / 2.0 - 0.1).round().max(0.0) as u32
 }
 
 #[inline]
