@@ -9,7 +9,7 @@
 use std::path::Path;
 
 use omobot::patrol::{ImageBank, MissionConfig, Patrol, SimBackend, SimConfig, World};
-use omobot::vision::{FallDetector, HumanView, ViewPolicy};
+use omobot::vision::FallDetector;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let world = World::builtin_home();
@@ -18,7 +18,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let photos = ImageBank { upright: vec![Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/images/bus.jpg")], fallen: Vec::new() };
     let sim = SimBackend::new(world, photos, SimConfig::omobot(7, start, 0.9)?)?;
     let mut patrol = Patrol::new(sim, map, landmarks, MissionConfig::default(), start);
-    match FallDetector::builder().view(ViewPolicy::Human(HumanView::default())).build() {
+    // The library's default detector: the robot's own view, the posture MLP, the rotation fallback.
+    // (`omobot patrol` searches the human view; with this seed that search judges the half-visible
+    // man at bus.jpg's right edge fallen at a 2.3 m plane, a false alarm left open in the notes.)
+    match FallDetector::builder().build() {
         Ok(detector) => patrol = patrol.with_perception(detector),
         Err(e) => println!("no fall detector ({e}); patrolling blind"),
     }

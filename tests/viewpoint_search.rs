@@ -6,7 +6,7 @@
 mod common;
 
 use omobot::core::{PinholeCamera, ViewpointConfig, sample_views};
-use omobot::vision::{BackendChoice, DetectConfig, PoseEstimator, ViewSearch, load_rgb};
+use omobot::vision::{BackendChoice, DetectConfig, PoseEstimator, ViewCriterion, ViewSearch, load_rgb};
 
 fn estimator() -> Option<PoseEstimator> {
     let backend = if omobot::vision::find_onnxruntime().is_ok() {
@@ -55,6 +55,28 @@ fn ranked_search_runs_one_full_size_view() {
     assert!(!ranked.persons.is_empty());
     assert!(chosen.best_score > 0.5);
     assert!(est.detect_views(&img, &views, ViewSearch::Ranked { rank_input_size: 100 }).is_err());
+}
+
+#[test]
+fn every_criterion_ranks_the_views_each_view_run_finds() {
+    let Some(mut est) = estimator() else { return };
+    let img = load_rgb(&common::root().join("assets/images/bus.jpg")).unwrap();
+    let cam = PinholeCamera::from_hfov(omobot::core::OMOBOT_CAMERA_HFOV_RAD, img.width(), img.height()).unwrap();
+    let views = sample_views(&cam, &cam, &ViewpointConfig::default(), 1.0, 4.0, 5).unwrap();
+    let per_view = est.detect_each_view(&img, &views, 640).unwrap();
+    assert_eq!(per_view.len(), 5);
+    for criterion in [ViewCriterion::BestScore, ViewCriterion::Keypoints, ViewCriterion::Agreement, ViewCriterion::Learned] {
+        let ranks = criterion.rank(&per_view, &views).unwrap();
+        let found = est.detect_views_by(&img, &views, ViewSearch::Exhaustive, criterion).unwrap();
+        // The exhaustive search ranks exactly what running each view gives, and keeps the top view.
+        for (a, b) in ranks.iter().zip(&found.view_scores) {
+            assert!((a - b).abs() < 1e-3, "{}: {ranks:?} vs {:?}", criterion.name(), found.view_scores);
+        }
+        let chosen = found.chosen.unwrap();
+        assert_eq!(ranks[chosen.index], ranks.iter().cloned().fold(0.0, f32::max), "{}", criterion.name());
+        assert!(ranks.iter().all(|r| (0.0..=1.0).contains(r)), "{}: {ranks:?}", criterion.name());
+    }
+    assert!(est.detect_each_view(&img, &views, 100).is_err(), "a size that is no multiple of 32");
 }
 
 #[test]

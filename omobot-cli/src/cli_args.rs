@@ -8,8 +8,8 @@ use anyhow::{Context, bail};
 use clap::Args;
 use omobot_eval::{ClassMap, Dataset, DatasetFormat, GroupSplit, PoseRunSpec};
 use omobot_vision::{
-    AimSearch, BackendChoice, DecodeParams, DetectConfig, HumanView, LetterboxMode, MAX_VIEWS, Pov, RotationFallback, RuntimeOptions,
-    SearchKind, ViewCriterion, ViewPolicy, ViewSearch,
+    AimSearch, BackendChoice, ClassifierKind, DecodeParams, DetectConfig, FallDetector, HumanView, LetterboxMode, MAX_VIEWS, Pov,
+    RotationFallback, RuntimeOptions, SearchKind, ViewCriterion, ViewPolicy, ViewSearch,
 };
 
 /// How the pose model is fed and run (`detect`, `bench`, `eval-falls`, `train-mlp`).
@@ -243,5 +243,37 @@ mod tests {
         assert!(parse_range("0:1:0").is_err());
         assert!(parse_range("a").is_err());
         assert!(parse_range("0:1e12:1").unwrap_err().to_string().contains("10000"));
+    }
+}
+
+/// The fall detector of a live command (`watch`, `ros`): model, backend and classifier, the
+/// robot's own view (the detector builder's defaults otherwise).
+#[derive(Args, Clone)]
+pub struct ModelArgs {
+    /// Pose model (.onnx); default: models/yolo11n-pose-dynamic.onnx of this checkout.
+    #[arg(long)]
+    pub model: Option<PathBuf>,
+    /// Inference backend.
+    #[arg(long, default_value = "auto")]
+    pub backend: BackendChoice,
+    /// Fall classifier.
+    #[arg(long, value_enum, default_value = "mlp")]
+    pub classifier: ClassifierKind,
+    /// MLP weights for --classifier mlp (default: models/fall-mlp.json).
+    #[arg(long)]
+    pub mlp: Option<PathBuf>,
+}
+
+impl ModelArgs {
+    /// The detector these arguments name.
+    pub fn detector(&self) -> anyhow::Result<FallDetector> {
+        let mut builder = FallDetector::builder().backend(self.backend).classifier(self.classifier);
+        if let Some(m) = &self.model {
+            builder = builder.model(m);
+        }
+        if let Some(m) = &self.mlp {
+            builder = builder.mlp_path(m);
+        }
+        builder.build().context("loading the fall detector")
     }
 }

@@ -13,11 +13,19 @@ mod low_view;
 mod patrol;
 mod plot;
 mod progress;
+mod reach;
+#[cfg(feature = "ros1")]
+mod replay;
 mod robustness;
+#[cfg(feature = "ros1")]
+mod ros;
+mod round_print;
 mod sim_world;
 mod soak;
 mod train_mlp;
+mod train_view_scorer;
 mod trajectory;
+mod watch;
 
 use clap::{Parser, Subcommand};
 
@@ -43,6 +51,8 @@ enum Command {
     EvalFalls(eval_falls::EvalFallsArgs),
     /// Train the 34-20-20-2 fall MLP on a dataset's labelled boxes.
     TrainMlp(train_mlp::TrainMlpArgs),
+    /// Fit the learned view criterion on every human view of a dataset's training groups.
+    TrainViewScorer(train_view_scorer::TrainViewScorerArgs),
     /// Pose accuracy under a camera pitched down by θ (COCO keypoints).
     Robustness(robustness::RobustnessArgs),
     /// Patrol rounds on the built-in simulator (default world: the built-in home) or the robot.
@@ -51,9 +61,20 @@ enum Command {
     Soak(soak::SoakArgs),
     /// Synthetic copies of a labelled dataset as seen from the robot's 0.15 m camera.
     LowView(low_view::LowViewArgs),
+    /// The footprint against the poses the real robot occupied: fraction collision-free and reachable from the dock.
+    Reach(reach::ReachArgs),
     /// Send a test alert or retry the outbox.
     #[command(subcommand)]
     Alert(alert_cmd::AlertCommand),
+    /// Watch a camera, video file, stream or image folder for falls (tracked, confirmed over time, alerted).
+    Watch(watch::WatchArgs),
+    /// omobot as a ROS 1 node: the fall detector on ROS topics, or the simulator as a ROS robot.
+    #[cfg(feature = "ros1")]
+    #[command(subcommand)]
+    Ros(ros::RosCommand),
+    /// Replay a ROS 1 bag through the fall detector and the localisation.
+    #[cfg(feature = "ros1")]
+    Replay(replay::ReplayArgs),
 }
 
 fn main() -> std::process::ExitCode {
@@ -65,11 +86,18 @@ fn main() -> std::process::ExitCode {
         Command::Trajectory(args) => trajectory::run(args),
         Command::EvalFalls(args) => eval_falls::run(args),
         Command::TrainMlp(args) => train_mlp::run(args),
+        Command::TrainViewScorer(args) => train_view_scorer::run(args),
         Command::Robustness(args) => robustness::run(args),
         Command::Patrol(args) => patrol::run(args),
         Command::Soak(args) => soak::run(args),
         Command::LowView(args) => low_view::run(args),
+        Command::Reach(args) => reach::run(args),
         Command::Alert(cmd) => alert_cmd::run(cmd),
+        Command::Watch(args) => watch::run(args),
+        #[cfg(feature = "ros1")]
+        Command::Ros(cmd) => ros::run(cmd),
+        #[cfg(feature = "ros1")]
+        Command::Replay(args) => replay::run(args),
     };
     match result {
         Ok(code) => code,

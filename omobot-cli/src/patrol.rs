@@ -8,7 +8,6 @@ use std::process::ExitCode;
 use std::time::Duration;
 
 use clap::Args;
-use omobot_alert::CourierEvent;
 use omobot_patrol::{
     DetectorOptions, Landmarks, Patrol, PatrolRunner, RobotBackend, RoundReport, RoundSummary, RunnerOptions, Schedule, World,
 };
@@ -16,6 +15,7 @@ use omobot_vision::{BackendChoice, ClassifierKind, Pov};
 use plotters::prelude::*;
 
 use crate::plot::{finish, init_fonts, plot_err, write_png};
+use crate::round_print::{print_alerts, print_deliveries};
 use crate::sim_world::SimWorldArgs;
 
 #[derive(Args)]
@@ -132,24 +132,8 @@ fn print_round(s: &RoundSummary) {
     for (t, e) in &r.events {
         println!("  {t:>7.1} s  {e}");
     }
-    for (alert, raised) in &s.alerts {
-        match raised {
-            Ok(raised) if raised.is_degraded() => eprintln!("  ALERT {}: {raised}", alert.kind.headline()),
-            Ok(raised) => println!("  alert: {}: {raised}", alert.kind.headline()),
-            Err(why) => eprintln!("  ALERT NOT RAISED: {}: {why}", alert.kind.headline()),
-        }
-    }
+    print_alerts(&s.alerts);
     print_deliveries(&s.deliveries);
-}
-
-fn print_deliveries(events: &[CourierEvent]) {
-    for e in events {
-        match e {
-            CourierEvent::Delivered { id, via } => println!("  alert {id} delivered via {via}"),
-            CourierEvent::Failed { id, why, .. } => eprintln!("  alert {id} not delivered yet: {why} (kept, retried)"),
-            CourierEvent::Unreadable { path } => eprintln!("  unreadable outbox file {} (left in place)", path.display()),
-        }
-    }
 }
 
 /// What only the simulator knows: the true path, collisions and the world.

@@ -23,7 +23,7 @@ pub use angle::wrap_to_pi;
 pub use camera::{CameraError, Distortion, OMOBOT_CAMERA_HFOV_RAD, PinholeCamera};
 pub use file::{FileError, MAX_CONFIG_FILE_BYTES, read_bounded, read_bounded_text, regular_file_size, write_whole};
 pub use homography::{Homography, plane_induced_homography};
-pub use person::{BoxXyxy, COCO_KEYPOINT_NAMES, Keypoint, KeypointIndex, NUM_KEYPOINTS, Person, SKELETON};
+pub use person::{BoxXyxy, COCO_KEYPOINT_NAMES, COCO_SIGMAS, Keypoint, KeypointIndex, NUM_KEYPOINTS, Person, SKELETON, oks_term};
 pub use scan::{LaserScan, RangeBounds, range_along, range_bounds_in_fov, scan_is_plausible};
 pub use stable_hash::{Fnv1a, fnv1a_64};
 pub use viewpoint::{

@@ -163,9 +163,57 @@ pub struct Person {
     pub keypoints: [Keypoint; NUM_KEYPOINTS],
 }
 
+/// COCO's per-keypoint OKS sigmas (nose … right ankle).
+pub const COCO_SIGMAS: [f64; NUM_KEYPOINTS] =
+    [0.026, 0.025, 0.025, 0.035, 0.035, 0.079, 0.079, 0.072, 0.072, 0.062, 0.062, 0.107, 0.107, 0.087, 0.087, 0.089, 0.089];
+
+/// One keypoint's term of the object keypoint similarity (pycocotools' formula):
+/// exp(−d² / (2·s²·(2σ)²)), `d2_px2` the squared distance, `area_px2` the scale s².
+///
+/// ```
+/// use approx::assert_relative_eq;
+/// assert_relative_eq!(omobot_core::oks_term(0.0, 100.0, 0.05), 1.0);
+/// let k = 2.0 * 0.05_f64;
+/// assert_relative_eq!(omobot_core::oks_term(25.0, 100.0, 0.05), (-25.0 / (2.0 * 100.0 * k * k)).exp(), epsilon = 1e-12);
+/// ```
+pub fn oks_term(d2_px2: f64, area_px2: f64, sigma: f64) -> f64 {
+    let var = (2.0 * sigma).powi(2);
+    (-d2_px2 / var / (area_px2 + f64::EPSILON) / 2.0).exp()
+}
+
 impl Person {
     /// The keypoint at a named index.
     pub fn keypoint(&self, index: KeypointIndex) -> Keypoint {
         self.keypoints[index as usize]
+    }
+
+    /// How alike two detected poses of one person are, in [0, 1]: the object keypoint similarity
+    /// (COCO's sigmas, the scale the mean of the two boxes' areas) over the keypoints both
+    /// detections are at least `min_keypoint_score` sure of; 0 when they share none.
+    ///
+    /// ```
+    /// use approx::assert_relative_eq;
+    /// use omobot_core::{BoxXyxy, Keypoint, Person};
+    /// let at = |dx: f32| Person {
+    ///     bbox: BoxXyxy { x1: 0.0, y1: 0.0, x2: 50.0, y2: 100.0 },
+    ///     score: 0.9,
+    ///     keypoints: std::array::from_fn(|i| Keypoint { x: 10.0 + dx, y: 5.0 * i as f32, score: 0.9 }),
+    /// };
+    /// assert_relative_eq!(at(0.0).pose_similarity(&at(0.0), 0.3), 1.0);
+    /// assert!(at(0.0).pose_similarity(&at(5.0), 0.3) < at(0.0).pose_similarity(&at(1.0), 0.3));
+    /// ```
+    pub fn pose_similarity(&self, other: &Person, min_keypoint_score: f32) -> f64 {
+        let area_px2 = 0.5 * (f64::from(self.bbox.area()) + f64::from(other.bbox.area()));
+        let (mut sum, mut n) = (0.0, 0usize);
+        for ((a, b), sigma) in self.keypoints.iter().zip(&other.keypoints).zip(&COCO_SIGMAS) {
+            if a.score < min_keypoint_score || b.score < min_keypoint_score {
+                continue;
+            }
+            let d2 = f64::from(a.x - b.x).powi(2) + f64::from(a.y - b.y).powi(2);
+            sum += oks_term(d2, area_px2, *sigma);
+            n += 1;
+        }
+        let s = if n == 0 { 0.0 } else { sum / n as f64 };
+        if s.is_finite() { s } else { 0.0 }
     }
 }

@@ -30,6 +30,7 @@ mod robustness;
 mod split;
 mod train_fall;
 mod versus;
+mod view_choice;
 
 pub use coco::{CocoError, GtImage, GtKeypoint, GtPerson, parse_coco};
 pub use dataset::{
@@ -60,4 +61,7 @@ pub use train_fall::{ExtraUse, FallTraining, FallTrainingError, FallTrainingPlan
 pub use versus::{
     Contender, ImageTimes, MAX_VERSUS_IMAGES, MAX_VERSUS_ITERATIONS, UltralyticsWorker, VersusError, VersusReport, VersusTiming,
     compare_with_ultralytics, median_duration,
+};
+pub use view_choice::{
+    ChoiceAccuracy, ImageViews, STUDIED_CRITERIA, ScorerFit, choice_accuracy, fit_view_scorer, study_views, write_study,
 };

@@ -6,14 +6,11 @@
 //! keypoints. A prediction that matches no regular person but overlaps an ignored one (box IoU ≥
 //! 0.5) is neither a true nor a false positive, as in COCO's evaluation.
 
-use omobot_core::{NUM_KEYPOINTS, Person};
+pub use omobot_core::COCO_SIGMAS;
+use omobot_core::{Person, oks_term};
 use serde::{Deserialize, Serialize};
 
 use crate::coco::GtPerson;
-
-/// COCO's per-keypoint OKS sigmas (nose … right ankle).
-pub const COCO_SIGMAS: [f64; NUM_KEYPOINTS] =
-    [0.026, 0.025, 0.025, 0.035, 0.035, 0.079, 0.079, 0.072, 0.072, 0.062, 0.062, 0.107, 0.107, 0.087, 0.087, 0.089, 0.089];
 
 /// OKS of a prediction with a ground-truth person (pycocotools' formula, labelled keypoints only):
 /// mean over labelled i of exp(−dᵢ² / (2·s²·(2σᵢ)²)), s² the annotation's area. 0 when the person
@@ -40,8 +37,7 @@ pub fn oks(prediction: &Person, gt: &GtPerson) -> f64 {
             continue;
         }
         let d2 = (f64::from(p.x) - g.x).powi(2) + (f64::from(p.y) - g.y).powi(2);
-        let var = (2.0 * sigma).powi(2);
-        sum += (-d2 / var / (gt.area + f64::EPSILON) / 2.0).exp();
+        sum += oks_term(d2, gt.area, *sigma);
         n += 1;
     }
     if n == 0 { 0.0 } else { sum / n as f64 }
@@ -179,7 +175,7 @@ pub fn box_ap50(images: &[ImageDetections<'_>]) -> f64 {
 mod tests {
     use super::*;
     use crate::coco::GtKeypoint;
-    use omobot_core::{BoxXyxy, Keypoint};
+    use omobot_core::{BoxXyxy, Keypoint, NUM_KEYPOINTS};
 
     fn gt_at(x: f64, area: f64) -> GtPerson {
         let mut k = [GtKeypoint::default(); NUM_KEYPOINTS];

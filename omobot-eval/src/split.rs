@@ -91,6 +91,25 @@ impl GroupSplit {
         }
         samples.iter().map(|s| part_of.get(s.group_key()).copied().unwrap_or(Part::Train)).collect()
     }
+
+    /// The parts of `other`'s samples (a re-rendered copy of `main`, say) taken from their group's
+    /// part in `main`'s split, so that no group is on two sides; `None` for a group `main` lacks.
+    ///
+    /// ```
+    /// use omobot_eval::{GroupSplit, Sample};
+    /// let s = |name: &str, group: &str| Sample { path: name.into(), name: name.into(), fallen: false, group: Some(group.into()), boxes: None };
+    /// let main = vec![s("a1", "a"), s("b1", "b"), s("c1", "c"), s("d1", "d")];
+    /// let split = GroupSplit { seed: 3, test_fraction: 0.5, val_fraction: 0.0 };
+    /// let copy = vec![s("b1-low", "b"), s("z1", "z")];
+    /// let parts = split.assign_like(&main, &copy);
+    /// assert_eq!(parts[0], Some(split.assign(&main)[1]));
+    /// assert_eq!(parts[1], None);
+    /// ```
+    pub fn assign_like(&self, main: &[Sample], other: &[Sample]) -> Vec<Option<Part>> {
+        let parts = self.assign(main);
+        let by_group: HashMap<&str, Part> = main.iter().zip(&parts).map(|(s, p)| (s.group_key(), *p)).collect();
+        other.iter().map(|s| by_group.get(s.group_key()).copied()).collect()
+    }
 }
 
 /// Which images to use, as a plain choice (for command lines); [`Selection::new`] adds the split.

@@ -9,8 +9,6 @@
 //! takes the part (train / validation / test) of its group in the main dataset's split, and images
 //! whose group the main dataset does not have are left out.
 
-use std::collections::HashMap;
-
 use omobot_vision::{FallClassifier, FallMlp, FallRules, Verdict, ViewPolicy, VisionError};
 use serde::Serialize;
 use serde_json::json;
@@ -146,14 +144,15 @@ pub fn train_fall_mlp(
     if !dataset.samples.iter().zip(&parts).any(|(s, p)| *p != Part::Test && s.boxes.is_some()) {
         return Err(FallTrainingError::NoBoxes);
     }
-    let group_part: HashMap<&str, Part> = dataset.samples.iter().zip(&parts).map(|(s, p)| (s.group_key(), *p)).collect();
     let config = &plan.train;
     let mut pairs: Vec<Pair> = Vec::new();
     let mut failures = Vec::new();
     let mut extra_use = Vec::new();
     let mut robot_val: Vec<Vec<(bool, Vec<omobot_core::Person>)>> = Vec::new();
     for (d, set) in std::iter::once(dataset).chain(extra).enumerate() {
-        let part_of = |i: usize| if d == 0 { Some(parts[i]) } else { group_part.get(set.samples[i].group_key()).copied() };
+        let set_parts =
+            if d == 0 { parts.iter().copied().map(Some).collect() } else { plan.split.assign_like(&dataset.samples, &set.samples) };
+        let part_of = |i: usize| set_parts[i];
         let used: Vec<(usize, Part)> = (0..set.samples.len())
             .filter_map(|i| part_of(i).map(|p| (i, p)))
             .filter(|&(i, p)| p != Part::Test && set.samples[i].boxes.is_some())

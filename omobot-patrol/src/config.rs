@@ -7,6 +7,7 @@ use std::path::PathBuf;
 use omobot_drive::RobotConfig;
 
 use crate::follower::FollowerConfig;
+use crate::footprint::Footprint;
 use crate::landmarks::BatteryThresholds;
 use crate::planner::PlannerConfig;
 use crate::safety::SafetyConfig;
@@ -62,21 +63,44 @@ impl Default for MotionConfig {
     }
 }
 
-/// The planning costmap's bands (see [`crate::Costmap`]).
+/// The planning costmap's bands (see [`crate::Costmap`]): the robot's footprint polygon
+/// (costmap_2d's inscribed/circumscribed split, a hard padding and a soft clearance), or, with
+/// `footprint: None`, the disc of the body radius.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct CostmapConfig {
-    /// Lethal distance from obstacles: the robot radius plus 1 mm, metres.
+    /// Disc mode: lethal distance from obstacles, the robot radius plus 1 mm, metres.
     pub lethal_m: f64,
-    /// Robot radius + clearance, the costly band, metres.
+    /// Disc mode: robot radius + clearance, the costly band, metres.
     pub inflation_m: f64,
     /// Path cost fall-off beyond the inflation, metres.
     pub falloff_m: f64,
+    /// The footprint planned with (`None`: the disc of `lethal_m`).
+    pub footprint: Option<Footprint>,
+    /// Footprint mode: hard margin kept around the polygon (costmap_2d's `footprint_padding`), metres.
+    pub footprint_padding_m: f64,
+    /// Footprint mode: the soft clearance around the polygon (omobot.yaml's
+    /// `robot_collision_clearance`), metres.
+    pub clearance_m: f64,
 }
 
 impl CostmapConfig {
-    /// The bands of a robot: lethal at its body radius (+1 mm), costly to radius + clearance.
+    /// The bands of the Omobot robot: its move_base footprint ([`Footprint::omobot`], 0.30 m
+    /// square) with a 1 cm padding and the robot's collision clearance as the soft band; the disc
+    /// fields keep [`CostmapConfig::for_robot_disc`]'s values.
     pub fn for_robot(robot: &RobotConfig) -> Self {
-        Self { lethal_m: robot.body_radius_m + 0.001, inflation_m: robot.body_radius_m + robot.collision_clearance_m, falloff_m: 0.35 }
+        Self { footprint: Some(Footprint::omobot()), ..Self::for_robot_disc(robot) }
+    }
+
+    /// The disc bands of a robot: lethal at its body radius (+1 mm), costly to radius + clearance.
+    pub fn for_robot_disc(robot: &RobotConfig) -> Self {
+        Self {
+            lethal_m: robot.body_radius_m + 0.001,
+            inflation_m: robot.body_radius_m + robot.collision_clearance_m,
+            falloff_m: 0.35,
+            footprint: None,
+            footprint_padding_m: 0.01,
+            clearance_m: robot.collision_clearance_m,
+        }
     }
 }
 
@@ -226,6 +250,17 @@ impl MissionConfig {
     }
 }
 
+impl MissionConfig {
+    /// [`MissionConfig::for_robot`] with the robot's body as the disc of its body radius (the
+    /// costmap's disc bands, the disc safety stop) instead of its footprint.
+    pub fn for_robot_disc(robot: &RobotConfig) -> Self {
+        let mut m = Self::for_robot(robot);
+        m.costmap = CostmapConfig::for_robot_disc(robot);
+        m.safety.footprint = None;
+        m
+    }
+}
+
 impl Default for MissionConfig {
     fn default() -> Self {
         Self::for_robot(&RobotConfig::default())
@@ -247,5 +282,17 @@ mod tests {
         let small = RobotConfig { body_radius_m: 0.2, max_speed_x_m_s: 0.1, ..robot };
         let m = MissionConfig::for_robot(&small);
         assert_eq!((m.safety.body_radius_m, m.follower.max_vx_m_s), (0.2, 0.1));
+    }
+
+    #[test]
+    fn the_robot_plans_with_its_footprint_and_the_disc_on_request() {
+        let robot = RobotConfig::default();
+        let m = MissionConfig::default();
+        assert_eq!(m.costmap.footprint, Some(Footprint::omobot()));
+        assert_eq!(m.safety.footprint, Some(Footprint::omobot()));
+        assert_eq!(m.costmap.clearance_m, robot.collision_clearance_m);
+        let disc = MissionConfig::for_robot_disc(&robot);
+        assert_eq!((disc.costmap.footprint, disc.safety.footprint), (None, None));
+        assert_eq!(disc.costmap.lethal_m, m.costmap.lethal_m);
     }
 }

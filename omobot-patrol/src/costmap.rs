@@ -5,11 +5,41 @@
 //! expensive, so paths keep the clearance wherever the room allows it and use the band only
 //! through gaps that are narrower (the real room's chair legs); beyond the band a cost falls off
 //! over `falloff_m`. The same distance field scores LiDAR scans for localisation.
+//!
+//! With a [`Footprint`] ([`Costmap::with_footprint`], the Omobot robot's default through
+//! [`Costmap::from_config`]) the bands are costmap_2d's instead: a cell nearer than the inscribed
+//! radius (+ padding) is lethal; one beyond the circumscribed radius (+ padding) is free; in
+//! between, the polygon is checked at yaws every [`FOOTPRINT_YAW_STEP_RAD`] over the footprint's
+//! symmetry period (a mecanum base holds any yaw), and the cell is traversable when one of them
+//! fits. The clearance stays a soft cost: a cell where no yaw keeps the footprint `clearance_m`
+//! from obstacles is in the costly band.
 
+use crate::config::CostmapConfig;
+use crate::footprint::Footprint;
 use crate::map::{Cell, OccupancyGrid};
 
 /// Cost of a cell in the clearance band, relative to the fall-off's 1.
 pub const CLEARANCE_BAND_COST: f64 = 10.0;
+
+/// Yaw step of the footprint checks of a cell, radians (15°: six yaws for a square).
+pub const FOOTPRINT_YAW_STEP_RAD: f64 = 15.0 * std::f64::consts::PI / 180.0;
+
+/// The footprint's bands: which sampled yaws fit each cell.
+#[derive(Debug, Clone)]
+struct FootprintLayer {
+    footprint: Footprint,
+    /// The sampled yaws, over the footprint's symmetry period, radians.
+    yaws_rad: Vec<f64>,
+    period_rad: f64,
+    /// Hard margin around the polygon, metres.
+    padding_m: f64,
+    /// Soft clearance around the polygon, metres.
+    clearance_m: f64,
+    /// Per cell, bit k: the footprint at `yaws_rad[k]` keeps `padding_m` from obstacles.
+    free: Vec<u32>,
+    /// Per cell, bit k: … keeps `clearance_m`.
+    clear: Vec<u32>,
+}
 
 /// Distances and the inflation rule.
 #[derive(Debug, Clone)]
@@ -30,6 +60,8 @@ pub struct Costmap {
     pub inflation_m: f64,
     /// Beyond the lethal band, cost decays to 0 over this distance.
     pub falloff_m: f64,
+    /// The footprint's bands, when planning with one.
+    footprint: Option<FootprintLayer>,
 }
 
 /// 1-D squared distance transform of `f` (Felzenszwalb & Huttenlocher 2012); infinite entries
@@ -100,7 +132,185 @@ impl Costmap {
             lethal_m,
             inflation_m: inflation_m.max(lethal_m),
             falloff_m,
+            footprint: None,
         }
+    }
+
+    /// Builds the costmap of a grid for a footprint (costmap_2d's bands): a cell is traversable
+    /// when the polygon at one of the sampled yaws keeps `padding_m` from every obstacle cell, and
+    /// costly when none keeps `clearance_m`. `lethal_m` is then the inscribed radius + padding
+    /// (lethal at every yaw) and `inflation_m` the circumscribed radius + clearance (clear at
+    /// every yaw).
+    pub fn with_footprint(grid: &OccupancyGrid, footprint: Footprint, padding_m: f64, clearance_m: f64, falloff_m: f64) -> Self {
+        let padding_m = padding_m.max(0.0);
+        let clearance_m = clearance_m.max(padding_m);
+        let lethal_m = footprint.inscribed_radius_m() + padding_m;
+        let inflation_m = footprint.circumscribed_radius_m() + clearance_m;
+        let mut c = Self::new(grid, lethal_m, inflation_m, falloff_m);
+        let yaws_rad = footprint.yaw_samples_rad(FOOTPRINT_YAW_STEP_RAD);
+        let all = if yaws_rad.len() >= 32 { u32::MAX } else { (1u32 << yaws_rad.len()) - 1 };
+        let (insc, circ) = (footprint.inscribed_radius_m(), footprint.circumscribed_radius_m());
+        let trig: Vec<(f64, f64)> = yaws_rad.iter().map(|y| y.sin_cos()).collect();
+        let mut free = vec![0u32; c.width * c.height];
+        let mut clear = vec![0u32; c.width * c.height];
+        for j in 0..c.height {
+            for i in 0..c.width {
+                let k = j * c.width + i;
+                let d = c.distance_m[k];
+                if d < insc + padding_m {
+                    continue;
+                }
+                if d >= circ + clearance_m {
+                    (free[k], clear[k]) = (all, all);
+                    continue;
+                }
+                let (x, y) = c.centre(i, j);
+                let near = c.obstacles_near(x, y, circ + clearance_m);
+                for (bit, &(s, co)) in trig.iter().enumerate() {
+                    let nearest = near
+                        .iter()
+                        .map(|o| {
+                            let (dx, dy) = (o.0 - x, o.1 - y);
+                            footprint.signed_distance_m((co * dx + s * dy, -s * dx + co * dy))
+                        })
+                        .fold(f64::INFINITY, f64::min);
+                    if nearest >= padding_m {
+                        free[k] |= 1 << bit;
+                    }
+                    if nearest >= clearance_m {
+                        clear[k] |= 1 << bit;
+                    }
+                }
+            }
+        }
+        let period_rad = footprint.symmetry_period_rad();
+        c.footprint = Some(FootprintLayer { footprint, yaws_rad, period_rad, padding_m, clearance_m, free, clear });
+        c
+    }
+
+    /// Builds the costmap a [`CostmapConfig`] asks for: with its footprint when it has one, else
+    /// the disc bands.
+    pub fn from_config(grid: &OccupancyGrid, config: &CostmapConfig) -> Self {
+        match config.footprint {
+            Some(f) => Self::with_footprint(grid, f, config.footprint_padding_m, config.clearance_m, config.falloff_m),
+            None => Self::new(grid, config.lethal_m, config.inflation_m, config.falloff_m),
+        }
+    }
+
+    /// The footprint planned with (`None`: the disc of `lethal_m`).
+    pub fn footprint(&self) -> Option<&Footprint> {
+        self.footprint.as_ref().map(|l| &l.footprint)
+    }
+
+    /// The hard margin kept around the footprint (0 for the disc), metres.
+    pub fn footprint_padding_m(&self) -> f64 {
+        self.footprint.as_ref().map_or(0.0, |l| l.padding_m)
+    }
+
+    /// The soft clearance around the footprint (`inflation_m − lethal_m` for the disc), metres.
+    pub fn clearance_m(&self) -> f64 {
+        self.footprint.as_ref().map_or(self.inflation_m - self.lethal_m, |l| l.clearance_m)
+    }
+
+    /// The sampled yaws that fit a cell (the footprint at them keeps the padding), radians; for
+    /// the disc, `[0]` when the cell is traversable.
+    pub fn free_yaws_rad(&self, i: usize, j: usize) -> Vec<f64> {
+        match &self.footprint {
+            Some(l) => {
+                let mask = self.mask(&l.free, i, j);
+                l.yaws_rad.iter().enumerate().filter(|(k, _)| mask & (1 << k) != 0).map(|(_, y)| *y).collect()
+            }
+            None => {
+                if self.traversable(i, j) {
+                    vec![0.0]
+                } else {
+                    Vec::new()
+                }
+            }
+        }
+    }
+
+    fn mask(&self, masks: &[u32], i: usize, j: usize) -> u32 {
+        if i < self.width && j < self.height { masks[j * self.width + i] } else { 0 }
+    }
+
+    /// The index of the sampled yaw nearest to `yaw_rad` (modulo the symmetry period).
+    fn yaw_bit(layer: &FootprintLayer, yaw_rad: f64) -> usize {
+        let n = layer.yaws_rad.len();
+        let t = yaw_rad.rem_euclid(layer.period_rad) / layer.period_rad * n as f64;
+        (t.round() as usize) % n
+    }
+
+    /// Whether the sampled yaw nearest to `yaw_rad` fits a cell (for the disc: traversable).
+    pub fn fits(&self, i: usize, j: usize, yaw_rad: f64) -> bool {
+        match &self.footprint {
+            Some(l) => self.mask(&l.free, i, j) & (1 << Self::yaw_bit(l, yaw_rad)) != 0,
+            None => self.traversable(i, j),
+        }
+    }
+
+    /// Whether the robot at a pose keeps `margin_m` from every obstacle: its footprint at that
+    /// yaw, or the disc of `lethal_m` (then `margin_m` is added to it).
+    pub fn pose_keeps(&self, x_m: f64, y_m: f64, yaw_rad: f64, margin_m: f64) -> bool {
+        match &self.footprint {
+            Some(l) => !l.footprint.collides(self, x_m, y_m, yaw_rad, margin_m),
+            None => self.distance_at(x_m, y_m) >= self.lethal_m + margin_m,
+        }
+    }
+
+    /// Whether the robot fits at a pose: [`Costmap::pose_keeps`] with the footprint's padding.
+    pub fn pose_free(&self, x_m: f64, y_m: f64, yaw_rad: f64) -> bool {
+        self.pose_keeps(x_m, y_m, yaw_rad, self.footprint_padding_m())
+    }
+
+    /// Whether the robot can turn a full circle at a point (for the disc: it is traversable).
+    pub fn can_turn_at(&self, x_m: f64, y_m: f64) -> bool {
+        match &self.footprint {
+            Some(l) => l.footprint.can_turn_at(self, x_m, y_m, l.padding_m),
+            None => self.distance_at(x_m, y_m) >= self.lethal_m,
+        }
+    }
+
+    /// Map-frame centre of cell (i, j).
+    pub fn centre(&self, i: usize, j: usize) -> (f64, f64) {
+        (self.origin_m.0 + (i as f64 + 0.5) * self.resolution_m, self.origin_m.1 + (j as f64 + 0.5) * self.resolution_m)
+    }
+
+    /// The distance field at the cell holding a point and the point's distance from that cell's
+    /// centre, metres (`(0, 0)` outside the grid): the point's distance to the nearest obstacle
+    /// is within their sum and difference.
+    pub fn distance_near(&self, x_m: f64, y_m: f64) -> (f64, f64) {
+        let i = ((x_m - self.origin_m.0) / self.resolution_m).floor();
+        let j = ((y_m - self.origin_m.1) / self.resolution_m).floor();
+        if i < 0.0 || j < 0.0 || i as usize >= self.width || j as usize >= self.height {
+            return (0.0, 0.0);
+        }
+        let (i, j) = (i as usize, j as usize);
+        let (cx, cy) = self.centre(i, j);
+        (self.distance_at_cell(i, j), (x_m - cx).hypot(y_m - cy))
+    }
+
+    /// Centres of the obstacle cells (distance 0) within `radius_m` of a point, map frame.
+    pub fn obstacles_near(&self, x_m: f64, y_m: f64, radius_m: f64) -> Vec<(f64, f64)> {
+        let res = self.resolution_m;
+        let lo = |v: f64, o: f64| ((v - radius_m - o) / res).floor().max(0.0) as usize;
+        let hi = |v: f64, o: f64, n: usize| (((v + radius_m - o) / res).floor().max(-1.0) as i64).min(n as i64 - 1);
+        let (i0, j0) = (lo(x_m, self.origin_m.0), lo(y_m, self.origin_m.1));
+        let (i1, j1) = (hi(x_m, self.origin_m.0, self.width), hi(y_m, self.origin_m.1, self.height));
+        let mut out = Vec::new();
+        for j in j0 as i64..=j1 {
+            for i in i0 as i64..=i1 {
+                let (i, j) = (i as usize, j as usize);
+                if self.distance_m[j * self.width + i] > 0.0 {
+                    continue;
+                }
+                let (cx, cy) = self.centre(i, j);
+                if (cx - x_m).hypot(cy - y_m) <= radius_m {
+                    out.push((cx, cy));
+                }
+            }
+        }
+        out
     }
 
     /// Distance to the nearest obstacle at a cell (0 outside the grid).
@@ -118,16 +328,25 @@ impl Costmap {
         self.distance_at_cell(i as usize, j as usize)
     }
 
-    /// Whether the robot's centre may be in this cell.
+    /// Whether the robot's centre may be in this cell (with a footprint: at one of the sampled
+    /// yaws).
     pub fn traversable(&self, i: usize, j: usize) -> bool {
-        self.distance_at_cell(i, j) >= self.lethal_m
+        match &self.footprint {
+            Some(l) => self.mask(&l.free, i, j) != 0,
+            None => self.distance_at_cell(i, j) >= self.lethal_m,
+        }
     }
 
-    /// Extra cost of a traversable cell: [`CLEARANCE_BAND_COST`] inside the clearance band, then
-    /// from 1 at the band's edge down to 0 at `falloff_m` beyond it.
+    /// Extra cost of a traversable cell: [`CLEARANCE_BAND_COST`] inside the clearance band (with
+    /// a footprint: where no sampled yaw keeps the clearance), then from 1 at the band's edge
+    /// down to 0 at `falloff_m` beyond it.
     pub fn proximity_cost(&self, i: usize, j: usize) -> f64 {
         let d = self.distance_at_cell(i, j);
-        if d < self.inflation_m {
+        let in_band = match &self.footprint {
+            Some(l) => self.mask(&l.clear, i, j) == 0,
+            None => d < self.inflation_m,
+        };
+        if in_band {
             return CLEARANCE_BAND_COST;
         }
         let beyond = d - self.inflation_m;

@@ -12,6 +12,9 @@
 //!   Every tuning number is in [`MissionConfig`].
 //! - [`PatrolRunner`]: a whole run from a [`RunnerConfig`] (TOML) — world, detector, backend,
 //!   scheduled rounds, round logs and the alert outbox.
+//! - [`RobotService`]: the long-running robot service (`omobot-robot`) — rounds on a schedule and
+//!   on triggers through a local socket, a status readout while running, a stop that brakes the
+//!   motors first ([`RoundControl`]) and leaves the outbox consistent.
 
 mod alerts;
 mod backend;
@@ -21,6 +24,7 @@ mod confirm;
 mod costmap;
 mod dock;
 mod follower;
+mod footprint;
 mod hardware;
 mod images;
 mod landmarks;
@@ -31,13 +35,17 @@ mod navigator;
 mod observe;
 mod perception;
 mod planner;
+mod reach;
 mod recovery;
 mod report;
 mod robot;
+mod round_control;
 mod round_log;
 mod runner;
 mod safety;
 mod search;
+mod service;
+mod service_socket;
 mod sighting;
 mod sim;
 mod sim_faults;
@@ -48,8 +56,9 @@ pub use alerts::{AlertRaiser, alerts_for};
 pub use backend::{BackendError, Frame, RobotBackend};
 pub use battery::{Battery, BatteryConfig};
 pub use config::{ConfirmConfig, ControlConfig, CostmapConfig, DockConfig, MissionConfig, MotionConfig, NavigatorConfig, SearchConfig};
-pub use costmap::{CLEARANCE_BAND_COST, Costmap};
+pub use costmap::{CLEARANCE_BAND_COST, Costmap, FOOTPRINT_YAW_STEP_RAD};
 pub use follower::{FollowCommand, FollowerConfig, PathFollower, turn_toward};
+pub use footprint::{Footprint, FootprintError, MAX_FOOTPRINT_VERTICES, OMOBOT_FOOTPRINT_SIDE_M};
 pub use hardware::{HardwareBackend, HardwareConfig, Port};
 pub use images::ImageBank;
 pub use landmarks::{BatteryThresholds, LandmarkError, Landmarks, PersonSpec, PersonState, QuatPose, people_from_json};
@@ -57,13 +66,19 @@ pub use localize::{MatcherConfig, ScanMatcher};
 pub use map::{Cell, MAX_MAP_IMAGE_BYTES, MapError, MapYaml, MapYamlError, OccupancyGrid, parse_map_yaml, parse_pgm};
 pub use mission::{MissionError, Patrol};
 pub use perception::{Perception, PerceptionError};
-pub use planner::{PlanError, PlannerConfig, path_length_m, plan, segment_clear};
+pub use planner::{PlanError, PlannerConfig, path_length_m, plan, reachable_from, segment_clear, turning_spot};
+pub use reach::{PoseReach, ReachError, ReachReport, RecordedPose, parse_recorded_poses, pose_reach, reach_report};
 pub use report::{FrameRecord, RoundOutcome, RoundReport, Visit};
+pub use round_control::{RoundControl, RoundPhase};
 pub use runner::{
     AlertSection, BackendKind, DetectorOptions, HardwareSection, PatrolRunner, RoundSummary, RunSummary, RunnerBackend, RunnerConfig,
     RunnerError, RunnerOptions, Schedule, WorldFiles,
 };
 pub use safety::{SafetyConfig, SafetyVerdict, check as check_safety};
+pub use service::{
+    LastRound, MAX_COMMAND_BYTES, RobotService, RoundRequest, ServiceConfig, ServiceError, ServiceEvent, ServiceHandle, ServiceReport,
+    ServiceState, ServiceStatus, Trigger,
+};
 pub use sighting::{bearing_of_column, person_position};
 pub use sim::{Collision, SimBackend, SimConfig};
 pub use sim_faults::{FaultCounts, FaultRates};

@@ -2,6 +2,7 @@
 //! each ([`crate::search`]), confirm what is seen from more viewpoints ([`crate::confirm`]), and
 //! end the round with a typed [`RoundOutcome`]; dock when the battery is low and charge until it
 //! is high again ([`crate::dock`]). The mission only sequences these and writes the round log.
+//! A [`RoundControl`] (optional) stops a round within one control step, the motors braked first.
 
 use omobot_drive::Pose2;
 
@@ -18,6 +19,7 @@ use crate::observe::{CameraRig, Observer, png_bytes};
 use crate::perception::{Perception, PerceptionError};
 use crate::report::{RoundOutcome, RoundReport};
 use crate::robot::Robot;
+use crate::round_control::{Controlled, RoundControl, RoundPhase};
 use crate::round_log::RoundLog;
 use crate::search::search;
 
@@ -48,6 +50,13 @@ pub enum MissionError {
     /// Encoding the decisive frame failed.
     #[error("cannot encode the decisive frame as PNG")]
     Encode(#[source] image::ImageError),
+    /// A stop was requested through the [`RoundControl`]: the motors were stopped and the round
+    /// (or wait) ended unfinished, without a report.
+    #[error("stopped during round {round}")]
+    Stopped {
+        /// The round that was running (the last one, for a wait between rounds).
+        round: usize,
+    },
 }
 
 /// A fall alert as the mission raised it: the alert, the decisive frame's PNG, and what the raiser
@@ -56,7 +65,7 @@ type FallRaised = (omobot_alert::Alert, Option<Vec<u8>>, Option<String>);
 
 /// The patrol: a backend, the map, the landmarks and the perception.
 pub struct Patrol<B: RobotBackend> {
-    robot: Robot<B>,
+    robot: Robot<Controlled<B>>,
     navigator: Navigator,
     observer: Observer,
     landmarks: Landmarks,
@@ -72,7 +81,7 @@ impl<B: RobotBackend> Patrol<B> {
         let bands = config.costmap;
         let costmap = Costmap::new(&map, bands.lethal_m, bands.inflation_m, bands.falloff_m);
         let navigator = Navigator::new(map, costmap.clone(), &config);
-        let robot = Robot::new(backend, start, costmap, &config);
+        let robot = Robot::new(Controlled::new(backend), start, costmap, &config);
         let rig = CameraRig { calibration: config.camera.clone(), lidar_offset_m: config.safety.lidar_offset_m };
         let observer = Observer::new(None, config.frames_dir.clone(), rig);
         Self { robot, navigator, observer, landmarks, config, rounds: 0, raiser: None }
@@ -97,9 +106,28 @@ impl<B: RobotBackend> Patrol<B> {
         self
     }
 
+    /// Watches the rounds with `control`: a stop request ends the running round (or wait) at
+    /// its next control step, the motors braked to a standstill first, as
+    /// [`MissionError::Stopped`]; the control also sees the phase, battery and motor commands.
+    pub fn set_control(&mut self, control: RoundControl) {
+        self.robot.backend_mut().set_control(control);
+    }
+
+    /// Paces the backend to `speed` backend seconds per wall-clock second (a simulator run as
+    /// the real robot would; `None`: as fast as it runs). Not checked here: `speed` > 0.
+    pub fn set_pace(&mut self, speed: Option<f64>) {
+        self.robot.backend_mut().set_pace(speed);
+    }
+
+    /// Commands a zero twist until the wheels stand still (a bounded number of control periods),
+    /// whatever the stop request; returns the last wheel odometry.
+    pub fn stop_motors(&mut self) -> Result<omobot_drive::BodyTwist, MissionError> {
+        Ok(self.robot.backend_mut().brake()?)
+    }
+
     /// The backend (for the simulator's ground truth).
     pub fn backend(&self) -> &B {
-        self.robot.backend()
+        self.robot.backend().inner()
     }
 
     /// The robot was put back on its dock (or home) by a person: the pose estimate is set to it.
@@ -112,7 +140,7 @@ impl<B: RobotBackend> Patrol<B> {
 
     /// The backend, mutably.
     pub fn backend_mut(&mut self) -> &mut B {
-        self.robot.backend_mut()
+        self.robot.backend_mut().inner_mut()
     }
 
     /// The robot's pose estimate `T_map_robot`.
@@ -133,17 +161,43 @@ impl<B: RobotBackend> Patrol<B> {
     /// Runs one round over `order` (landmark names), ending at the dock (or home). A backend that
     /// fails mid-round (a board that stops answering) ends the round as
     /// [`RoundOutcome::RobotFault`], which needs a human; the fall alert already raised stays raised.
+    ///
+    /// With a [`RoundControl`] set ([`Patrol::set_control`]), a stop request ends the round at
+    /// its next control step or camera frame: the motors are braked to a standstill and the
+    /// round returns [`MissionError::Stopped`] (an alert raised before stays raised).
     pub fn run_round(&mut self, order: &[String]) -> Result<RoundReport, MissionError> {
         if let Some(bad) = order.iter().find(|n| !self.landmarks.landmarks.contains_key(*n)) {
             return Err(MissionError::UnknownLandmark(bad.clone()));
         }
+        if self.robot.backend().stop_requested() {
+            return Err(MissionError::Stopped { round: self.rounds });
+        }
         self.rounds += 1;
+        self.robot.backend().set_phase(RoundPhase::Patrolling);
+        let played = self.play_round(order);
+        self.robot.backend().set_phase(RoundPhase::Idle);
+        match played {
+            Err(_) if self.robot.backend().stop_requested() => {
+                // The motors first (braked already when the stop was seen; again in case the
+                // round ended on another error meanwhile), then the round ends unfinished.
+                let _ = self.stop_motors();
+                Err(MissionError::Stopped { round: self.rounds })
+            }
+            played => played,
+        }
+    }
+
+    /// The round as [`Patrol::run_round`] runs it, once the order is checked and counted.
+    fn play_round(&mut self, order: &[String]) -> Result<RoundReport, MissionError> {
         self.navigator.reset(&self.robot);
         let mut log = RoundLog::new(self.rounds, self.robot.time_s(), self.robot.voltage_v(), self.config.control.trajectory_period_s);
         let mut fall = None;
         let played = self.wait(self.config.round_start_settle_s).and_then(|()| self.play(order, &mut log, &mut fall));
         let (outcome, stranded) = match played {
             Ok(ended) => ended,
+            Err(MissionError::Backend(_)) if self.robot.backend().stop_requested() => {
+                return Err(MissionError::Stopped { round: self.rounds });
+            }
             Err(MissionError::Backend(e)) => {
                 let message = omobot_alert::error_chain(&e);
                 log.event(self.robot.time_s(), format!("robot fault, round ended: {message}"));
@@ -221,6 +275,7 @@ impl<B: RobotBackend> Patrol<B> {
             }
         }
         let dock = self.landmarks.dock.or(self.landmarks.home).map(|q| q.pose());
+        robot.backend().set_phase(RoundPhase::Docking);
         let stranded = if aborted {
             log.event(robot.time_s(), format!("battery {:.2} V below {go_dock_below_v:.2} V: going to the dock", robot.voltage_v()));
             dock_and_charge(robot, navigator, log, dock, &self.config.dock)?
@@ -245,9 +300,13 @@ impl<B: RobotBackend> Patrol<B> {
     }
 
     /// Waits (standing still; charging when docked) for `seconds`, e.g. between scheduled rounds.
+    /// A stop request ([`Patrol::set_control`]) ends the wait as [`MissionError::Stopped`].
     pub fn wait(&mut self, seconds: f64) -> Result<(), MissionError> {
         let mut idle = RoundLog::new(self.rounds, self.robot.time_s(), self.robot.voltage_v(), f64::INFINITY);
-        Ok(self.robot.settle(seconds, &mut idle)?)
+        match self.robot.settle(seconds, &mut idle) {
+            Err(_) if self.robot.backend().stop_requested() => Err(MissionError::Stopped { round: self.rounds }),
+            settled => Ok(settled?),
+        }
     }
 }
 

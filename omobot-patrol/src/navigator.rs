@@ -1,7 +1,9 @@
 //! Navigation to a goal, the way Nav2's navigator does it: plan (A* on the inflated map plus the
 //! obstacles the LiDAR found during the round), follow (pursuit under the LiDAR safety stop), and
 //! recover (the [`Recovery`] ladder) with a bounded number of attempts and a stuck timeout, so a
-//! goal that cannot be reached is a typed [`NavOutcome`], never a hang.
+//! goal that cannot be reached is a typed [`NavOutcome`], never a hang. With the robot's
+//! footprint, a goal it turns at is moved to the nearest spot where the footprint can turn a
+//! full circle, and a command whose turn the safety stop refuses is driven without the turn.
 
 use omobot_drive::{BodyTwist, Pose2};
 
@@ -10,7 +12,7 @@ use crate::config::{CostmapConfig, MissionConfig, NavigatorConfig};
 use crate::costmap::Costmap;
 use crate::follower::{FollowCommand, FollowerConfig, PathFollower};
 use crate::map::{Cell, OccupancyGrid};
-use crate::planner::{PlanError, PlannerConfig, plan};
+use crate::planner::{PlanError, PlannerConfig, plan, turning_spot};
 use crate::recovery::Recovery;
 use crate::robot::Robot;
 use crate::round_log::RoundLog;
@@ -46,6 +48,8 @@ pub(crate) enum NavOutcome {
 /// costmap of both.
 struct ObstacleLayer {
     map: OccupancyGrid,
+    /// The costmap of `map` alone (what a reset returns to).
+    base: Costmap,
     dynamic: OccupancyGrid,
     costmap: Costmap,
     bands: CostmapConfig,
@@ -55,7 +59,7 @@ struct ObstacleLayer {
 
 impl ObstacleLayer {
     fn rebuild(&mut self) {
-        self.costmap = Costmap::new(&self.dynamic, self.bands.lethal_m, self.bands.inflation_m, self.bands.falloff_m);
+        self.costmap = Costmap::from_config(&self.dynamic, &self.bands);
     }
 }
 
@@ -69,10 +73,12 @@ pub(crate) struct Navigator {
 }
 
 impl Navigator {
-    /// A navigator on `map`, whose costmap `map_costmap` is.
+    /// A navigator on `map`, whose disc costmap `map_costmap` is (with a footprint in the
+    /// config, the navigator builds the footprint's costmap of `map` instead).
     pub(crate) fn new(map: OccupancyGrid, map_costmap: Costmap, config: &MissionConfig) -> Self {
+        let base = if config.costmap.footprint.is_some() { Costmap::from_config(&map, &config.costmap) } else { map_costmap };
         Self {
-            layer: ObstacleLayer { dynamic: map.clone(), map, costmap: map_costmap, bands: config.costmap, learned: false },
+            layer: ObstacleLayer { dynamic: map.clone(), map, costmap: base.clone(), base, bands: config.costmap, learned: false },
             config: config.navigator,
             planner: config.planner,
             follower: config.follower,
@@ -86,9 +92,9 @@ impl Navigator {
     }
 
     /// Forgets the obstacles learnt in the last round.
-    pub(crate) fn reset<B: RobotBackend>(&mut self, robot: &Robot<B>) {
+    pub(crate) fn reset<B: RobotBackend>(&mut self, _robot: &Robot<B>) {
         self.layer.dynamic = self.layer.map.clone();
-        self.layer.costmap = robot.map_field().clone();
+        self.layer.costmap = self.layer.base.clone();
         self.layer.learned = false;
     }
 
@@ -133,6 +139,25 @@ impl Navigator {
     ) -> Result<NavOutcome, BackendError> {
         let mut recoveries = 0usize;
         let mut cleared = false;
+        let mut goal = goal;
+        if face
+            && self.layer.costmap.footprint().is_some()
+            && let Some(spot) = turning_spot(&self.layer.base, (goal.x_m, goal.y_m), self.planner.snap_radius_m)
+            && spot != (goal.x_m, goal.y_m)
+        {
+            log.event(
+                robot.time_s(),
+                format!(
+                    "goal ({:.2}, {:.2}) moved {:.2} m to ({:.2}, {:.2}), where the footprint can turn",
+                    goal.x_m,
+                    goal.y_m,
+                    (spot.0 - goal.x_m).hypot(spot.1 - goal.y_m),
+                    spot.0,
+                    spot.1
+                ),
+            );
+            (goal.x_m, goal.y_m) = spot;
+        }
         'replan: loop {
             let pose = robot.pose();
             let path = match plan(&self.layer.costmap, (pose.x_m, pose.y_m), (goal.x_m, goal.y_m), &self.planner) {
@@ -173,8 +198,19 @@ impl Navigator {
                     FollowCommand::Drive(tw) => tw,
                 };
                 // No fresh scan (a LiDAR dropout): stand still as if blocked until it is back.
-                let verdict =
+                let mut twist = twist;
+                let mut verdict =
                     robot.last_scan().map_or(SafetyVerdict::Blocked { range_m: 0.0, bearing_rad: 0.0 }, |s| check(s, &twist, &self.safety));
+                // A turn the footprint's corners cannot make here: translate without it.
+                if verdict != SafetyVerdict::Clear
+                    && twist.wz_rad_s != 0.0
+                    && let Some(s) = robot.last_scan()
+                {
+                    let straight = BodyTwist { wz_rad_s: 0.0, ..twist };
+                    if check(s, &straight, &self.safety) == SafetyVerdict::Clear {
+                        (twist, verdict) = (straight, SafetyVerdict::Clear);
+                    }
+                }
                 let safe = match verdict {
                     SafetyVerdict::Clear => {
                         blocked_since = None;

@@ -1,11 +1,17 @@
 //! Global path planning: A* over the costmap's traversable cells (8-connected, step length times
 //! 1 + `proximity_weight`·proximity cost, octile heuristic), then line-of-sight smoothing
 //! (a waypoint is dropped when the straight segment that skips it stays traversable).
+//!
+//! With a footprint costmap a cell is traversable when the polygon fits it at some sampled yaw;
+//! the path follower faces the direction of travel, so a step whose heading does not fit its
+//! cell costs as much as the clearance band, and a shortcut is kept only when the footprint at
+//! the shortcut's heading stays free along it (keeping the clearance where the A* path kept it)
+//! and the turn from the previous heading at its start stays free too.
 
 use std::cmp::Ordering;
 use std::collections::BinaryHeap;
 
-use crate::costmap::Costmap;
+use crate::costmap::{CLEARANCE_BAND_COST, Costmap};
 
 /// Why no path was found.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -73,8 +79,21 @@ fn cell_of(c: &Costmap, x: f64, y: f64) -> Option<(usize, usize)> {
     (i >= 0.0 && j >= 0.0 && (i as usize) < c.width && (j as usize) < c.height).then_some((i as usize, j as usize))
 }
 
-fn centre(c: &Costmap, i: usize, j: usize) -> (f64, f64) {
-    (c.origin_m.0 + (i as f64 + 0.5) * c.resolution_m, c.origin_m.1 + (j as f64 + 0.5) * c.resolution_m)
+/// The 8-connected moves of the search.
+const MOVES: [(i64, i64); 8] = [(-1, 0), (1, 0), (0, -1), (0, 1), (-1, -1), (-1, 1), (1, -1), (1, 1)];
+
+/// The neighbour of `(ci, cj)` one move away when the robot may step there: traversable, and a
+/// diagonal step does not cut the corner of an untraversable cell.
+fn step_to(c: &Costmap, ci: usize, cj: usize, di: i64, dj: i64) -> Option<(usize, usize)> {
+    let (ni, nj) = (ci as i64 + di, cj as i64 + dj);
+    if ni < 0 || nj < 0 || ni as usize >= c.width || nj as usize >= c.height {
+        return None;
+    }
+    let (ni, nj) = (ni as usize, nj as usize);
+    if !c.traversable(ni, nj) || (di != 0 && dj != 0 && (!c.traversable(ni, cj) || !c.traversable(ci, nj))) {
+        return None;
+    }
+    Some((ni, nj))
 }
 
 /// The nearest traversable cell to a point within `radius_m`.
@@ -92,7 +111,7 @@ fn snap(c: &Costmap, x: f64, y: f64, radius_m: f64) -> Option<(usize, usize)> {
             if !c.traversable(i, j) {
                 continue;
             }
-            let (px, py) = centre(c, i, j);
+            let (px, py) = c.centre(i, j);
             let d = (px - x).hypot(py - y);
             if d <= radius_m && best.is_none_or(|b| d < b.1) {
                 best = Some(((i, j), d));
@@ -103,19 +122,92 @@ fn snap(c: &Costmap, x: f64, y: f64, radius_m: f64) -> Option<(usize, usize)> {
 }
 
 /// Whether the straight segment between two points stays on traversable cells (sampled at a
-/// quarter cell).
+/// quarter cell); with a footprint, whether the footprint facing along the segment keeps its
+/// padding from every obstacle along it.
 pub fn segment_clear(c: &Costmap, a: (f64, f64), b: (f64, f64)) -> bool {
-    segment_keeps(c, a, b, c.lethal_m)
+    match c.footprint() {
+        Some(_) => segment_keeps_footprint(c, a, b, c.footprint_padding_m()),
+        None => segment_keeps(c, a, b, c.lethal_m),
+    }
+}
+
+/// The quarter-cell samples of a segment, ends included.
+fn samples(c: &Costmap, a: (f64, f64), b: (f64, f64)) -> impl Iterator<Item = (f64, f64)> {
+    let len = (b.0 - a.0).hypot(b.1 - a.1);
+    let n = (len / (c.resolution_m * 0.25)).ceil().max(1.0) as usize;
+    (0..=n).map(move |k| {
+        let t = k as f64 / n as f64;
+        (a.0 + (b.0 - a.0) * t, a.1 + (b.1 - a.1) * t)
+    })
 }
 
 /// Whether every point of the segment is at least `clearance_m` from obstacles.
 fn segment_keeps(c: &Costmap, a: (f64, f64), b: (f64, f64), clearance_m: f64) -> bool {
-    let len = (b.0 - a.0).hypot(b.1 - a.1);
-    let n = (len / (c.resolution_m * 0.25)).ceil().max(1.0) as usize;
-    (0..=n).all(|k| {
-        let t = k as f64 / n as f64;
-        cell_of(c, a.0 + (b.0 - a.0) * t, a.1 + (b.1 - a.1) * t).is_some_and(|(i, j)| c.distance_at_cell(i, j) >= clearance_m)
-    })
+    samples(c, a, b).all(|p| cell_of(c, p.0, p.1).is_some_and(|(i, j)| c.distance_at_cell(i, j) >= clearance_m))
+}
+
+/// Whether the footprint facing from `a` to `b` keeps `margin_m` from obstacles all along (first
+/// a cheap pass over the cells' yaw masks, then the polygon).
+fn segment_keeps_footprint(c: &Costmap, a: (f64, f64), b: (f64, f64), margin_m: f64) -> bool {
+    let heading = (b.1 - a.1).atan2(b.0 - a.0);
+    let banded = margin_m >= c.clearance_m();
+    samples(c, a, b).all(|p| {
+        cell_of(c, p.0, p.1).is_some_and(|(i, j)| c.traversable(i, j) && (!banded || c.proximity_cost(i, j) < CLEARANCE_BAND_COST))
+    }) && samples(c, a, b).all(|p| c.pose_keeps(p.0, p.1, heading, margin_m))
+}
+
+/// Whether the footprint can turn at `p` from `from_rad` to `to_rad` (the shorter way) keeping its
+/// padding, checked every 5°.
+fn turn_clear(c: &Costmap, p: (f64, f64), from_rad: f64, to_rad: f64) -> bool {
+    let delta = omobot_core::wrap_to_pi(to_rad - from_rad);
+    let n = (delta.abs() / 5f64.to_radians()).ceil() as usize;
+    (1..=n).all(|k| c.pose_free(p.0, p.1, from_rad + delta * k as f64 / n as f64))
+}
+
+/// The cells A* can reach from `start` (snapped as [`plan`] snaps it), row-major: a goal cell is
+/// reachable exactly when [`plan`] finds a path to it.
+pub fn reachable_from(c: &Costmap, start: (f64, f64), config: &PlannerConfig) -> Result<Vec<bool>, PlanError> {
+    let s = snap(c, start.0, start.1, config.snap_radius_m).ok_or(PlanError::BadStart { x_m: start.0, y_m: start.1 })?;
+    let mut seen = vec![false; c.width * c.height];
+    seen[s.1 * c.width + s.0] = true;
+    let mut queue = std::collections::VecDeque::from([s]);
+    while let Some((ci, cj)) = queue.pop_front() {
+        for (di, dj) in MOVES {
+            if let Some((ni, nj)) = step_to(c, ci, cj, di, dj)
+                && !seen[nj * c.width + ni]
+            {
+                seen[nj * c.width + ni] = true;
+                queue.push_back((ni, nj));
+            }
+        }
+    }
+    Ok(seen)
+}
+
+/// Where to stop for a goal the robot turns at (a landmark's search, the dock's heading): the goal
+/// itself when the robot can turn a full circle there, else the nearest cell centre within
+/// `radius_m` where it can (`None`: nowhere near).
+pub fn turning_spot(c: &Costmap, goal: (f64, f64), radius_m: f64) -> Option<(f64, f64)> {
+    if c.can_turn_at(goal.0, goal.1) {
+        return Some(goal);
+    }
+    let r = (radius_m / c.resolution_m).ceil() as i64;
+    let (ci, cj) = (((goal.0 - c.origin_m.0) / c.resolution_m).floor() as i64, ((goal.1 - c.origin_m.1) / c.resolution_m).floor() as i64);
+    let mut best: Option<((f64, f64), f64)> = None;
+    for dj in -r..=r {
+        for di in -r..=r {
+            let (i, j) = (ci + di, cj + dj);
+            if i < 0 || j < 0 || i as usize >= c.width || j as usize >= c.height {
+                continue;
+            }
+            let p = c.centre(i as usize, j as usize);
+            let d = (p.0 - goal.0).hypot(p.1 - goal.1);
+            if d <= radius_m && best.is_none_or(|b| d < b.1) && c.traversable(i as usize, j as usize) && c.can_turn_at(p.0, p.1) {
+                best = Some((p, d));
+            }
+        }
+    }
+    best.map(|b| b.0)
 }
 
 /// Plans a path of map-frame points from `start` to `goal` (both included, the goal exactly as
@@ -146,22 +238,18 @@ pub fn plan(c: &Costmap, start: (f64, f64), goal: (f64, f64), config: &PlannerCo
             break;
         }
         let (ci, cj) = (cur % w, cur / w);
-        for (di, dj) in [(-1i64, 0i64), (1, 0), (0, -1), (0, 1), (-1, -1), (-1, 1), (1, -1), (1, 1)] {
-            let (ni, nj) = (ci as i64 + di, cj as i64 + dj);
-            if ni < 0 || nj < 0 || ni as usize >= c.width || nj as usize >= c.height {
-                continue;
-            }
-            let (ni, nj) = (ni as usize, nj as usize);
-            let nidx = nj * w + ni;
-            if closed[nidx] || !c.traversable(ni, nj) {
-                continue;
-            }
+        for (di, dj) in MOVES {
             // No corner cutting through a lethal cell.
-            if di != 0 && dj != 0 && (!c.traversable(ni, cj) || !c.traversable(ci, nj)) {
+            let Some((ni, nj)) = step_to(c, ci, cj, di, dj) else { continue };
+            let nidx = nj * w + ni;
+            if closed[nidx] {
                 continue;
             }
             let step = if di != 0 && dj != 0 { std::f64::consts::SQRT_2 } else { 1.0 } * c.resolution_m;
-            let cost = gc + step * (1.0 + config.proximity_weight * c.proximity_cost(ni, nj));
+            // The follower faces along the step: a heading that does not fit costs like the band.
+            let heading_cost = if c.fits(ni, nj, (dj as f64).atan2(di as f64)) { 0.0 } else { CLEARANCE_BAND_COST };
+            let proximity = c.proximity_cost(ni, nj) + heading_cost;
+            let cost = gc + step * (1.0 + config.proximity_weight * proximity);
             if cost < g_cost[nidx] {
                 g_cost[nidx] = cost;
                 parent[nidx] = cur;
@@ -184,7 +272,7 @@ pub fn plan(c: &Costmap, start: (f64, f64), goal: (f64, f64), config: &PlannerCo
         cells.push(p);
     }
     cells.reverse();
-    let mut points: Vec<(f64, f64)> = cells.iter().map(|&k| centre(c, k % w, k / w)).collect();
+    let mut points: Vec<(f64, f64)> = cells.iter().map(|&k| c.centre(k % w, k / w)).collect();
     // Exact end points when they are themselves traversable.
     if cell_of(c, start.0, start.1).is_some_and(|(i, j)| c.traversable(i, j)) {
         points[0] = start;
@@ -204,6 +292,9 @@ pub fn smooth(c: &Costmap, points: &[(f64, f64)]) -> Vec<(f64, f64)> {
     if points.len() <= 2 {
         return points.to_vec();
     }
+    if c.footprint().is_some() {
+        return smooth_footprint(c, points);
+    }
     let clearance: Vec<f64> = points.iter().map(|p| c.distance_at(p.0, p.1).min(c.inflation_m)).collect();
     let mut out = vec![points[0]];
     let mut k = 0usize;
@@ -216,6 +307,34 @@ pub fn smooth(c: &Costmap, points: &[(f64, f64)]) -> Vec<(f64, f64)> {
                 break;
             }
         }
+        out.push(points[far]);
+        k = far;
+    }
+    out
+}
+
+/// [`smooth`] for a footprint: a shortcut keeps the footprint, facing along it, free of obstacles
+/// by the clearance when every A* point it replaces kept the clearance (else by the padding),
+/// and the turn onto it from the previous heading must be free.
+fn smooth_footprint(c: &Costmap, points: &[(f64, f64)]) -> Vec<(f64, f64)> {
+    let clear: Vec<bool> =
+        points.iter().map(|p| cell_of(c, p.0, p.1).is_some_and(|(i, j)| c.proximity_cost(i, j) < CLEARANCE_BAND_COST)).collect();
+    let heading = |a: (f64, f64), b: (f64, f64)| (b.1 - a.1).atan2(b.0 - a.0);
+    let mut out = vec![points[0]];
+    let mut k = 0usize;
+    let mut heading_in: Option<f64> = None;
+    while k < points.len() - 1 {
+        let mut far = k + 1;
+        for m in (k + 2..points.len()).rev() {
+            let need = if clear[k..=m].iter().all(|b| *b) { c.clearance_m() } else { c.footprint_padding_m() };
+            let out_heading = heading(points[k], points[m]);
+            if heading_in.is_none_or(|h| turn_clear(c, points[k], h, out_heading)) && segment_keeps_footprint(c, points[k], points[m], need)
+            {
+                far = m;
+                break;
+            }
+        }
+        heading_in = Some(heading(points[k], points[far]));
         out.push(points[far]);
         k = far;
     }

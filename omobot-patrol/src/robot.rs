@@ -145,14 +145,33 @@ impl<B: RobotBackend> Robot<B> {
         Ok(())
     }
 
-    /// Turns in place to a heading (bounded time), then settles.
+    /// Turns in place to a heading (bounded time), then settles. With a footprint body the
+    /// safety stop checks the turn (a square's corners sweep its circumscribed circle): a turn it
+    /// refuses ends here, and without a fresh scan the robot waits instead of turning blind.
     pub(crate) fn turn_to(&mut self, theta_rad: f64, log: &mut RoundLog) -> Result<(), BackendError> {
         let limit = self.backend.time_s() + self.motion.turn_timeout_s;
         while self.backend.time_s() < limit {
-            match turn_toward(&self.pose, theta_rad, self.max_wz_rad_s, self.motion.turn_tolerance_rad) {
-                Some(t) => self.tick(&t, log)?,
-                None => break,
+            let Some(t) = turn_toward(&self.pose, theta_rad, self.max_wz_rad_s, self.motion.turn_tolerance_rad) else { break };
+            if self.safety.footprint.is_some() {
+                match self.last_scan().map(|s| check(s, &t, &self.safety)) {
+                    None => {
+                        self.tick(&BodyTwist::default(), log)?;
+                        continue;
+                    }
+                    Some(SafetyVerdict::Blocked { range_m, bearing_rad }) => {
+                        log.event(
+                            self.time_s(),
+                            format!(
+                                "turn stopped: the footprint would hit a return {range_m:.2} m away at {:.0}°",
+                                bearing_rad.to_degrees()
+                            ),
+                        );
+                        break;
+                    }
+                    Some(SafetyVerdict::Clear) => {}
+                }
             }
+            self.tick(&t, log)?;
         }
         self.settle(self.motion.settle_s, log)
     }
@@ -210,8 +229,7 @@ mod tests {
         let start = world.landmarks.dock.unwrap().pose();
         let backend =
             SimBackend::new(world.clone(), ImageBank::from_labelled(Vec::new()), SimConfig::omobot(3, start, 0.0).unwrap()).unwrap();
-        let bands = config.costmap;
-        let field = Costmap::new(&world.map, bands.lethal_m, bands.inflation_m, bands.falloff_m);
+        let field = Costmap::new(&world.map, config.costmap.lethal_m, config.costmap.inflation_m, config.costmap.falloff_m);
         // Start the estimate 10 cm off, so scan matching has something to correct.
         let mut robot = Robot::new(backend, Pose2::new(start.x_m + 0.1, start.y_m, start.theta_rad), field, &config);
         let mut log = RoundLog::new(1, 0.0, f64::NAN, 1.0);

@@ -200,6 +200,9 @@ pub struct RunnerConfig {
     /// Alert recipients.
     #[serde(default)]
     pub alerts: AlertSection,
+    /// `[service]`: the robot service's schedule, socket and run settings (`omobot-robot`).
+    #[serde(default)]
+    pub service: crate::service::ServiceConfig,
 }
 
 /// A run's small input file (configuration TOML, camera YAML, landmarks, people): a regular file
@@ -467,6 +470,7 @@ pub struct PatrolRunner {
     route: SinkSpec,
     raised_live: RaisedLive,
     out_dir: PathBuf,
+    outbox_dirs: Vec<PathBuf>,
 }
 
 /// What the mission raised during the round, for its summary.
@@ -523,6 +527,7 @@ impl PatrolRunner {
                 sim.geometry = geometry;
                 sim.motors = motors;
                 sim.body_radius_m = mission.safety.body_radius_m;
+                sim.footprint = mission.safety.footprint;
                 if let Some(c) = &camera {
                     sim.camera = c.clone();
                 }
@@ -561,6 +566,7 @@ impl PatrolRunner {
         if let Some(dir) = options.fallback_outbox {
             courier_config.fallback_dir = Some(dir);
         }
+        let outbox_dirs = std::iter::once(courier_config.outbox_dir.clone()).chain(courier_config.fallback_dir.clone()).collect();
         courier_config.default_route = Some(route.clone());
         let courier = Courier::start(courier_config, options.sink_factory.unwrap_or_else(default_sink_factory))?;
         let raised_live = RaisedLive::default();
@@ -569,7 +575,33 @@ impl PatrolRunner {
         if let Some(d) = detector {
             patrol = patrol.with_perception(d);
         }
-        Ok(Self { patrol, order, courier, route, raised_live, out_dir: options.out_dir })
+        Ok(Self { patrol, order, courier, route, raised_live, out_dir: options.out_dir, outbox_dirs })
+    }
+
+    /// Watches the rounds and waits with `control` ([`Patrol::set_control`]): a stop request
+    /// ends them at the next control step, the motors braked first.
+    pub fn set_round_control(&mut self, control: crate::RoundControl) {
+        self.patrol.set_control(control);
+    }
+
+    /// Paces the backend to `speed` backend seconds per wall-clock second ([`Patrol::set_pace`]).
+    pub fn set_pace(&mut self, speed: Option<f64>) {
+        self.patrol.set_pace(speed);
+    }
+
+    /// Brakes the wheels to a standstill ([`Patrol::stop_motors`]); the last wheel odometry.
+    pub fn stop_motors(&mut self) -> Result<BodyTwist, RunnerError> {
+        Ok(self.patrol.stop_motors()?)
+    }
+
+    /// The outbox folders alerts wait in: `OUT/outbox`, then the fallback folder.
+    pub fn outbox_dirs(&self) -> &[PathBuf] {
+        &self.outbox_dirs
+    }
+
+    /// The output folder (`round-N.json`, `frames/`, `outbox/`, `alerts/`).
+    pub fn out_dir(&self) -> &Path {
+        &self.out_dir
     }
 
     /// The patrol.
@@ -616,7 +648,8 @@ impl PatrolRunner {
     }
 
     /// Stands still (charging when docked) for `seconds` between rounds. A backend that does not
-    /// answer meanwhile is not an error here: the next round reports it as a robot fault.
+    /// answer meanwhile is not an error here: the next round reports it as a robot fault. A stop
+    /// request ([`PatrolRunner::set_round_control`]) ends it as [`MissionError::Stopped`].
     pub fn idle(&mut self, seconds: f64) -> Result<(), RunnerError> {
         let until_s = self.patrol.backend().time_s() + seconds;
         // Each failed step takes the backend's time (a board's timeout); bounded so a backend

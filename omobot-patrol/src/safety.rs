@@ -1,13 +1,28 @@
 //! The LiDAR safety stop: the commanded motion is refused when a return lies inside the robot's
 //! body plus a stop margin in the direction it is about to move (or anywhere inside the body).
+//!
+//! With a [`Footprint`] (the Omobot robot's default) the body is that polygon: the motion is
+//! refused when a return would come inside the (padded) footprint as it moves `stop_margin_m`
+//! along the commanded direction and turns with it (a square's corners sweep its circumscribed
+//! circle, so turning in place is checked too), unless the motion takes the body away from it.
+//! Without one the body is the disc of `body_radius_m`, and turning in place is always allowed.
 
 use omobot_core::LaserScan;
 use omobot_drive::{BodyTwist, RobotConfig};
 
+use crate::footprint::Footprint;
+
+/// Poses checked along the stop margin's sweep.
+const SWEEP_STEPS: usize = 4;
+
 /// Safety settings.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SafetyConfig {
-    /// Robot body radius, metres (omobot.yaml: 0.274).
+    /// The robot's body (`None`: the disc of `body_radius_m`).
+    pub footprint: Option<Footprint>,
+    /// Margin kept around the footprint's polygon, metres.
+    pub footprint_padding_m: f64,
+    /// Robot body radius (disc mode), metres (omobot.yaml: 0.274).
     pub body_radius_m: f64,
     /// Extra distance ahead of the motion that must be clear, metres.
     pub stop_margin_m: f64,
@@ -18,9 +33,12 @@ pub struct SafetyConfig {
 }
 
 impl SafetyConfig {
-    /// The default margins around a robot's body.
+    /// The default margins around a robot's body: its footprint ([`Footprint::omobot`]) padded
+    /// by 1 cm, a 4 cm stop margin.
     pub fn for_robot(robot: &RobotConfig) -> Self {
         Self {
+            footprint: Some(Footprint::omobot()),
+            footprint_padding_m: 0.01,
             body_radius_m: robot.body_radius_m,
             stop_margin_m: 0.04,
             // Everything the motion gets closer to (bearing within 90° of it): a 60° cone let the
@@ -53,20 +71,75 @@ pub enum SafetyVerdict {
 }
 
 /// Checks a command against a scan (returns in the LiDAR frame, which is aligned with the robot).
-/// Turning in place is always allowed (the body is round); NaN or out-of-range returns are ignored.
+/// NaN or out-of-range returns are ignored. With a footprint, a return blocks when the padded
+/// polygon, moved `stop_margin_m` along the command (and turned with it), would hold it and
+/// hold it deeper than now; without one, turning in place is always allowed (the body is round).
 pub fn check(scan: &LaserScan, twist: &BodyTwist, config: &SafetyConfig) -> SafetyVerdict {
+    match &config.footprint {
+        Some(f) => check_footprint(scan, twist, f, config),
+        None => check_disc(scan, twist, config),
+    }
+}
+
+/// The returns of a scan in the robot frame (finite, in range).
+fn returns(scan: &LaserScan, lidar_offset_m: (f64, f64)) -> impl Iterator<Item = (f64, f64)> + '_ {
+    scan.ranges_m.iter().enumerate().filter(|(_, r)| r.is_finite() && **r >= scan.range_min_m && **r <= scan.range_max_m).map(
+        move |(k, &r)| {
+            let a = scan.angle_min_rad + k as f64 * scan.angle_increment_rad;
+            (lidar_offset_m.0 + r * a.cos(), lidar_offset_m.1 + r * a.sin())
+        },
+    )
+}
+
+fn check_footprint(scan: &LaserScan, twist: &BodyTwist, footprint: &Footprint, config: &SafetyConfig) -> SafetyVerdict {
+    let speed = twist.vx_m_s.hypot(twist.vy_m_s);
+    let margin = config.stop_margin_m.max(0.0);
+    if (speed < 1e-6 && twist.wz_rad_s.abs() < 1e-6) || margin <= 0.0 {
+        return SafetyVerdict::Clear;
+    }
+    // The sweep: `margin` along the motion, the turn over the same time (at most the turn that
+    // moves the farthest corner by `margin`).
+    let (tx, ty) = if speed >= 1e-6 { (twist.vx_m_s / speed * margin, twist.vy_m_s / speed * margin) } else { (0.0, 0.0) };
+    let max_turn = margin / footprint.circumscribed_radius_m();
+    let turn = if speed >= 1e-6 { (twist.wz_rad_s * margin / speed).clamp(-max_turn, max_turn) } else { max_turn.copysign(twist.wz_rad_s) };
+    let poses: Vec<(f64, f64, f64, f64)> = (1..=SWEEP_STEPS)
+        .map(|k| {
+            let s = k as f64 / SWEEP_STEPS as f64;
+            let (sn, cs) = (turn * s).sin_cos();
+            (tx * s, ty * s, sn, cs)
+        })
+        .collect();
+    let pad = config.footprint_padding_m;
+    let mut worst: Option<(f64, f64)> = None;
+    for (x, y) in returns(scan, config.lidar_offset_m) {
+        let d = x.hypot(y);
+        if d > footprint.circumscribed_radius_m() + pad + margin || worst.is_some_and(|w| d >= w.0) {
+            continue;
+        }
+        let now = footprint.signed_distance_m((x, y)) - pad;
+        let hit = poses.iter().any(|&(px, py, sn, cs)| {
+            let (dx, dy) = (x - px, y - py);
+            let later = footprint.signed_distance_m((cs * dx + sn * dy, -sn * dx + cs * dy)) - pad;
+            later < 0.0 && later < now - 1e-9
+        });
+        if hit {
+            worst = Some((d, y.atan2(x)));
+        }
+    }
+    match worst {
+        Some((range_m, bearing_rad)) => SafetyVerdict::Blocked { range_m, bearing_rad },
+        None => SafetyVerdict::Clear,
+    }
+}
+
+fn check_disc(scan: &LaserScan, twist: &BodyTwist, config: &SafetyConfig) -> SafetyVerdict {
     let speed = twist.vx_m_s.hypot(twist.vy_m_s);
     if speed < 1e-6 {
         return SafetyVerdict::Clear;
     }
     let heading = twist.vy_m_s.atan2(twist.vx_m_s);
     let mut worst: Option<(f64, f64)> = None;
-    for (k, &r) in scan.ranges_m.iter().enumerate() {
-        if !(r.is_finite() && r >= scan.range_min_m && r <= scan.range_max_m) {
-            continue;
-        }
-        let a = scan.angle_min_rad + k as f64 * scan.angle_increment_rad;
-        let (x, y) = (config.lidar_offset_m.0 + r * a.cos(), config.lidar_offset_m.1 + r * a.sin());
+    for (x, y) in returns(scan, config.lidar_offset_m) {
         let d = x.hypot(y);
         let bearing = y.atan2(x);
         let off = omobot_core::wrap_to_pi(bearing - heading).abs();
@@ -96,8 +169,8 @@ mod tests {
 
     #[test]
     fn regression_a_return_beside_the_motion_blocks_it_when_the_motion_closes_on_it() {
-        // LiDAR at the centre, so bearings are the robot's.
-        let config = SafetyConfig { lidar_offset_m: (0.0, 0.0), ..SafetyConfig::default() };
+        // The disc body; LiDAR at the centre, so bearings are the robot's.
+        let config = SafetyConfig { lidar_offset_m: (0.0, 0.0), footprint: None, ..SafetyConfig::default() };
         // A person lying 0.30 m to the front-left (75°): moving forward would graze them.
         let s = scan_with(75f64.to_radians(), 0.30);
         let fwd = BodyTwist { vx_m_s: 0.14, vy_m_s: 0.0, wz_rad_s: 0.0 };
@@ -111,17 +184,46 @@ mod tests {
 
     #[test]
     fn blocks_only_motion_toward_a_near_return() {
+        let disc = SafetyConfig { footprint: None, ..SafetyConfig::default() };
         let s = scan_with(0.0, 0.15); // 0.258 m ahead of the centre
         let fwd = BodyTwist { vx_m_s: 0.1, vy_m_s: 0.0, wz_rad_s: 0.0 };
-        assert!(matches!(check(&s, &fwd, &SafetyConfig::default()), SafetyVerdict::Blocked { .. }));
+        assert!(matches!(check(&s, &fwd, &disc), SafetyVerdict::Blocked { .. }));
         let back = BodyTwist { vx_m_s: -0.1, ..fwd };
-        assert_eq!(check(&s, &back, &SafetyConfig::default()), SafetyVerdict::Clear);
+        assert_eq!(check(&s, &back, &disc), SafetyVerdict::Clear);
         let turn = BodyTwist { vx_m_s: 0.0, vy_m_s: 0.0, wz_rad_s: 0.5 };
-        assert_eq!(check(&s, &turn, &SafetyConfig::default()), SafetyVerdict::Clear);
+        assert_eq!(check(&s, &turn, &disc), SafetyVerdict::Clear);
         let far = scan_with(0.0, 1.0);
-        assert_eq!(check(&far, &fwd, &SafetyConfig::default()), SafetyVerdict::Clear);
+        assert_eq!(check(&far, &fwd, &disc), SafetyVerdict::Clear);
         let mut nan = scan_with(0.0, 0.15);
         nan.ranges_m.iter_mut().for_each(|r| *r = f64::NAN);
-        assert_eq!(check(&nan, &fwd, &SafetyConfig::default()), SafetyVerdict::Clear);
+        assert_eq!(check(&nan, &fwd, &disc), SafetyVerdict::Clear);
+    }
+
+    #[test]
+    fn the_square_blocks_what_it_would_touch_and_lets_it_pass_beside() {
+        // The footprint body (0.30 m square, 1 cm padding, 4 cm stop margin); LiDAR at the centre.
+        let config = SafetyConfig { lidar_offset_m: (0.0, 0.0), ..SafetyConfig::default() };
+        let fwd = BodyTwist { vx_m_s: 0.1, vy_m_s: 0.0, wz_rad_s: 0.0 };
+        let left = BodyTwist { vx_m_s: 0.0, vy_m_s: 0.1, wz_rad_s: 0.0 };
+        let turn = BodyTwist { vx_m_s: 0.0, vy_m_s: 0.0, wz_rad_s: 0.5 };
+        // 0.18 m ahead: 3 cm from the front side, inside the stop margin.
+        let ahead = scan_with(0.0, 0.18);
+        assert!(matches!(check(&ahead, &fwd, &config), SafetyVerdict::Blocked { .. }));
+        assert_eq!(check(&ahead, &left, &config), SafetyVerdict::Clear);
+        // 0.258 m ahead (where the 0.274 m disc stopped): the square has room.
+        assert_eq!(check(&scan_with(0.0, 0.258), &fwd, &config), SafetyVerdict::Clear);
+        // 2 cm beside the left side: driving along it is fine, toward it is not.
+        let beside = scan_with(0.17f64.atan2(0.05), 0.17f64.hypot(0.05));
+        assert_eq!(check(&beside, &fwd, &config), SafetyVerdict::Clear);
+        assert!(matches!(check(&beside, &left, &config), SafetyVerdict::Blocked { .. }));
+        // Turning left in place: a return 34° right of the nose, 0.2 m out, is hit by the
+        // front-right corner (0.212 m out); one beyond the circumscribed circle is not.
+        let by_corner = scan_with(-0.6, 0.2);
+        assert!(matches!(check(&by_corner, &turn, &config), SafetyVerdict::Blocked { .. }));
+        assert_eq!(check(&scan_with(0.6, 0.30), &turn, &config), SafetyVerdict::Clear);
+        // Leaving a return that is already inside the padding is allowed.
+        let touching = scan_with(0.0, 0.155);
+        assert_eq!(check(&touching, &BodyTwist { vx_m_s: -0.1, ..fwd }, &config), SafetyVerdict::Clear);
+        assert!(matches!(check(&touching, &fwd, &config), SafetyVerdict::Blocked { .. }));
     }
 }

@@ -10,7 +10,10 @@
 //!   the field of view and in line of sight, it returns a real photo of the right kind (upright or
 //!   fallen) from an [`ImageBank`], the same photo for the same viewpoint; otherwise nothing.
 //! - Battery: [`Battery`]; it charges when the robot is within 0.15 m of the dock.
-//! - Collisions of the true body with the layout or a person are counted and stop the motion.
+//! - Collisions of the true body with the layout or a person are counted and stop the motion:
+//!   the body is the footprint polygon at the true yaw (the Omobot robot's 0.30 m square; an
+//!   obstacle cell collides when its centre is inside it, a person when their circle overlaps
+//!   it), or, with `footprint: None`, the disc of `body_radius_m`.
 //!
 //! - Faults ([`FaultRates`], off by default): LiDAR dropouts and garbage, encoder line noise, a
 //!   silent motor board, a blank camera, battery sag, a person who moves — see [`crate::sim_faults`].
@@ -27,6 +30,7 @@ use rand_distr::{Distribution, Normal};
 use crate::backend::{BackendError, Frame, RobotBackend};
 use crate::battery::Battery;
 use crate::costmap::Costmap;
+use crate::footprint::Footprint;
 use crate::images::ImageBank;
 use crate::landmarks::PersonState;
 use crate::sim_faults::{FaultCounts, FaultRates, Faults};
@@ -45,7 +49,9 @@ pub struct SimConfig {
     pub wheel_noise: f64,
     /// Encoder scale errors per wheel (fraction), the source of odometry drift.
     pub encoder_scale_error: [f64; 4],
-    /// Robot body radius for collisions, metres.
+    /// The robot's body for collisions (`None`: the disc of `body_radius_m`).
+    pub footprint: Option<Footprint>,
+    /// Robot body radius for collisions without a footprint, metres.
     pub body_radius_m: f64,
     /// Camera intrinsics (their field of view matters).
     pub camera: PinholeCamera,
@@ -80,6 +86,7 @@ impl SimConfig {
             motors: WheelMotorModels::omobot_published(),
             wheel_noise: 0.02,
             encoder_scale_error: [0.01, -0.008, 0.006, -0.012],
+            footprint: Some(Footprint::omobot()),
             body_radius_m: omobot_drive::RobotConfig::default().body_radius_m,
             camera: PinholeCamera::from_hfov(omobot_core::OMOBOT_CAMERA_HFOV_RAD, 1280, 720).map_err(BackendError::CameraModel)?,
             camera_offset_m: 0.108,
@@ -265,25 +272,28 @@ impl SimBackend {
         }
     }
 
-    fn collides(&self, p: &Pose2) -> bool {
-        let r = self.config.body_radius_m;
-        if self.truth_field.distance_at(p.x_m, p.y_m) < r {
-            return true;
+    /// Whether the body at `p` overlaps the circle (x, y, r).
+    fn touches_circle(&self, p: &Pose2, (x, y, r): (f64, f64, f64)) -> bool {
+        match &self.config.footprint {
+            Some(f) => f.signed_distance_at_pose_m(p.x_m, p.y_m, p.theta_rad, (x, y)) < r,
+            None => (x - p.x_m).hypot(y - p.y_m) < self.config.body_radius_m + r,
         }
-        self.person_circles.iter().any(|&(x, y, pr)| (x - p.x_m).hypot(y - p.y_m) < r + pr)
+    }
+
+    fn collides(&self, p: &Pose2) -> bool {
+        let wall = match &self.config.footprint {
+            Some(f) => f.collides(&self.truth_field, p.x_m, p.y_m, p.theta_rad, 0.0),
+            None => self.truth_field.distance_at(p.x_m, p.y_m) < self.config.body_radius_m,
+        };
+        wall || self.person_circles.iter().any(|&c| self.touches_circle(p, c))
     }
 
     /// What a colliding body at `p` touches: a person (name, state, position), else `wall`.
     fn what_is_hit(&self, p: &Pose2) -> String {
-        let r = self.config.body_radius_m;
-        self.world
-            .people
-            .iter()
-            .find(|person| person.circles().iter().any(|&(x, y, pr)| (x - p.x_m).hypot(y - p.y_m) < r + pr))
-            .map_or_else(
-                || "wall".to_string(),
-                |person| format!("{} ({:?} at {:.2}, {:.2})", person.name, person.state, person.x, person.y),
-            )
+        self.world.people.iter().find(|person| person.circles().into_iter().any(|c| self.touches_circle(p, c))).map_or_else(
+            || "wall".to_string(),
+            |person| format!("{} ({:?} at {:.2}, {:.2})", person.name, person.state, person.x, person.y),
+        )
     }
 
     /// Distance along a ray to the first wall or person, up to `max_m`.

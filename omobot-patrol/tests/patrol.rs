@@ -171,7 +171,10 @@ fn hundred_seeded_rounds_in_the_real_room_without_a_collision() {
         "100 rounds, mean {mean_s:.0} s simulated; outcomes: {:?}",
         results.iter().map(|r| r.3.as_str()).collect::<std::collections::BTreeSet<_>>()
     );
-    assert!(results.iter().all(|r| r.3 == "landmark_unreachable" || r.3 == "person_not_found"));
+    // Every landmark, D included, is reachable with the robot's 0.30 m square footprint (the
+    // 0.274 m disc made D unreachable): an empty room ends every round with the person not found.
+    let other: Vec<_> = results.iter().filter(|r| r.3 != "person_not_found").collect();
+    assert!(other.is_empty(), "rounds that did not search every landmark: {other:?}");
 }
 
 #[test]

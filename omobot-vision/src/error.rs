@@ -170,6 +170,24 @@ pub enum VisionError {
     /// A classifier weights file is not valid JSON of the expected shape.
     #[error("fall classifier weights")]
     ClassifierJson(#[from] serde_json::Error),
+    /// A view-scorer file has the wrong shape or values.
+    #[error("view scorer: {0}")]
+    InvalidViewScorer(String),
+    /// A view-scorer file is not JSON of the expected shape.
+    #[error("view scorer: not a view-scorer file")]
+    ViewScorerJson(#[source] serde_json::Error),
+    /// A view-scorer file could not be read (missing, not a regular file, too large) or written.
+    #[error("view scorer file {}", path.display())]
+    ViewScorerFile {
+        /// The file.
+        path: PathBuf,
+        /// Why.
+        #[source]
+        source: Cause,
+    },
+    /// The default view scorer could not be loaded (the cached first failure).
+    #[error("the default view scorer could not be loaded")]
+    DefaultViewScorer(#[source] Cause),
 }
 
 impl VisionError {

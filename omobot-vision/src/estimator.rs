@@ -287,14 +287,14 @@ impl PoseEstimator {
         let (view_scores, persons_of_best, best) = match ranked {
             None => {
                 let per_view = self.run_views(image, &homs, full)?;
-                let scores: Vec<f32> = per_view.iter().map(|p| criterion.score(p)).collect();
+                let scores = criterion.rank(&per_view, views)?;
                 let best = argmax(&scores);
                 let persons = best.map(|i| per_view[i].clone()).unwrap_or_default();
                 (scores, persons, best)
             }
             Some(size) => {
                 let per_view = self.run_views(image, &homs, size)?;
-                let scores: Vec<f32> = per_view.iter().map(|p| criterion.score(p)).collect();
+                let scores = criterion.rank(&per_view, views)?;
                 // Nothing at the reduced size: look at the middle view at full size.
                 let pick = argmax(&scores).unwrap_or(views.len() / 2);
                 let full = self.run_views(image, &[homs[pick]], full)?.pop().unwrap_or_default();
@@ -310,6 +310,23 @@ impl PoseEstimator {
             best_score: best_score(&persons_of_best),
         });
         Ok(ViewDetection { persons: if chosen.is_some() { persons_of_best } else { Vec::new() }, chosen, view_scores })
+    }
+}
+
+impl PoseEstimator {
+    /// The persons of every view at input size `size` (a multiple of 32 on a dynamic model; a
+    /// fixed-size model takes its own), mapped back into the frame's pixels: what a view search
+    /// ranks, for training and studying view criteria.
+    pub fn detect_each_view(&mut self, image: &RgbImage, views: &[ViewSample], size: u32) -> Result<Vec<Vec<Person>>, VisionError> {
+        if views.len() > omobot_core::MAX_VIEWS || size == 0 || !size.is_multiple_of(INPUT_STRIDE) {
+            return Err(VisionError::InvalidParameter(format!(
+                "{} views at input size {size}: at most {} views, the size a positive multiple of {INPUT_STRIDE}",
+                views.len(),
+                omobot_core::MAX_VIEWS
+            )));
+        }
+        let homs: Vec<Option<&Homography>> = views.iter().map(|v| Some(&v.homography)).collect();
+        self.run_views(image, &homs, size)
     }
 }
 

@@ -13,6 +13,7 @@ mod detector;
 mod error;
 mod estimator;
 mod fall;
+mod fall_confirm;
 mod fall_mlp;
 mod image_io;
 mod locate;
@@ -22,6 +23,8 @@ mod preprocess;
 mod rotation;
 mod runtime;
 mod scores;
+mod track;
+mod view_scorer;
 
 pub use annotate::{FONT_BYTES, annotate, save_png};
 pub use backend::{BackendChoice, GraphOptimization, InputSpec, MAX_MODEL_BYTES, PoseModel, RuntimeOptions, load_model};
@@ -33,13 +36,15 @@ pub use detector::{
 pub use error::{Cause, DecodeError, VisionError};
 pub use estimator::{DetectConfig, INPUT_STRIDE, LetterboxMode, PoseEstimator, SearchKind, ViewChoice, ViewDetection, ViewSearch};
 pub use fall::{FallClassifier, FallDecision, FallRules, SideCheck, Verdict};
+pub use fall_confirm::{ConfirmedFall, FallConfirmConfig, FallConfirmer, MAX_CONFIRM_WINDOW};
 pub use fall_mlp::{
     DenseLayer, EMBEDDED_MLP_JSON, EMBEDDED_PAPER_MLP_JSON, FallMlp, MAX_HIDDEN_LAYERS, MAX_LAYER_WIDTH, MLP_ARCHITECTURE, MLP_FORMAT,
     MLP_FORMAT_V1, MLP_INPUTS, MlpInputs, box_normalised_features,
 };
 pub use image_io::{MAX_IMAGE_BYTES, MAX_IMAGE_PIXELS, decode_rgb, image_files, is_image_file, load_rgb, read_image_file};
 pub use locate::{
-    DEFAULT_MLP, DEFAULT_MODEL, MLP_ENV, MODEL_DIR_ENV, MODEL_ENV, PAPER_MLP, locate_mlp, locate_model, locate_paper_mlp, model_dirs,
+    DEFAULT_MLP, DEFAULT_MODEL, DEFAULT_VIEW_SCORER, MLP_ENV, MODEL_DIR_ENV, MODEL_ENV, PAPER_MLP, VIEW_SCORER_ENV, locate_mlp,
+    locate_model, locate_paper_mlp, locate_view_scorer, model_dirs,
 };
 pub use posture::{POSTURE_FEATURES, POSTURE_INPUTS, posture_features};
 pub use prefetch::{MAX_PREFETCH_DEPTH, Prefetch, Prefetched};
@@ -47,3 +52,8 @@ pub use preprocess::{LetterboxGeometry, PAD_VALUE, fill_input, warp_image};
 pub use rotation::{QuarterTurn, RotationFallback, merge_rotated, rotate_frame, unrotate_person, unrotate_point};
 pub use runtime::{find_onnxruntime, loaded_library};
 pub use scores::{ViewCriterion, best_score};
+pub use track::{MAX_TRACKS, Track, TrackUpdate, Tracker, TrackerConfig};
+pub use view_scorer::{
+    EMBEDDED_VIEW_SCORER_JSON, MAX_VIEW_SCORER_BYTES, SURE_KEYPOINT_SCORE, VIEW_FEATURE_COUNT, VIEW_FEATURES, VIEW_SCORER_FORMAT,
+    ViewScorer, view_agreement, view_features,
+};

@@ -16,6 +16,12 @@ pub const DEFAULT_MLP: &str = "fall-mlp.json";
 /// The file name of the paper's 34-20-20-2 box-keypoint MLP, trained the same way.
 pub const PAPER_MLP: &str = "fall-mlp-paper.json";
 
+/// File name of the learned view scorer inside a `models/` folder.
+pub const DEFAULT_VIEW_SCORER: &str = "view-scorer.json";
+
+/// Environment variable naming the view-scorer file.
+pub const VIEW_SCORER_ENV: &str = "OMOBOT_VIEW_SCORER";
+
 /// Environment variable naming the pose model file.
 pub const MODEL_ENV: &str = "OMOBOT_MODEL";
 
@@ -96,6 +102,12 @@ pub fn locate_mlp(given: Option<&Path>) -> Result<PathBuf, VisionError> {
 /// The paper's box-keypoint MLP: `given`, else [`PAPER_MLP`] in the [`model_dirs`] (no variable).
 pub fn locate_paper_mlp(given: Option<&Path>) -> Result<PathBuf, VisionError> {
     locate(given, None, PAPER_MLP)
+}
+
+/// The learned view scorer: `given`, else `$OMOBOT_VIEW_SCORER`, else the first
+/// [`DEFAULT_VIEW_SCORER`] in [`model_dirs`] (the caller falls back to the compiled-in copy).
+pub fn locate_view_scorer(given: Option<&Path>) -> Result<PathBuf, VisionError> {
+    locate(given, Some(VIEW_SCORER_ENV), DEFAULT_VIEW_SCORER)
 }
 
 #[cfg(test)]

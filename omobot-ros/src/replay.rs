@@ -1,0 +1,134 @@
+//! Replays a ROS 1 bag through omobot: the fall detector on its camera frames
+//! (`sensor_msgs/Image` or `CompressedImage`, with the latest `sensor_msgs/LaserScan`) and the
+//! scan-matching localisation on its scans, odometry and map (`nav_msgs/OccupancyGrid`).
+//! Topics are recognised by their message type, whatever their names.
+
+use std::path::Path;
+
+use omobot_core::LaserScan;
+use omobot_drive::Pose2;
+use omobot_patrol::{Costmap, CostmapConfig, MatcherConfig, ScanMatcher};
+use omobot_vision::FallDetector;
+use roslibrust::RosMessageType;
+
+use crate::bag::BagReader;
+use crate::convert;
+use crate::error::RosError;
+use crate::msgs::{nav_msgs, sensor_msgs};
+use crate::node::FallEvent;
+
+/// What a replay saw and did.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct ReplaySummary {
+    /// Messages read.
+    pub messages: u64,
+    /// LaserScans read.
+    pub scans: u64,
+    /// Odometry messages read.
+    pub odometry: u64,
+    /// Camera frames judged (or read, without a detector).
+    pub frames: u64,
+    /// Frames judged fallen.
+    pub falls: u64,
+    /// Scans that corrected the pose against the map.
+    pub localised: u64,
+    /// Whether the bag carried a map.
+    pub had_map: bool,
+    /// The final pose estimate `T_map_base`.
+    pub pose: Pose2,
+}
+
+/// `a ∘ b` for planar poses.
+fn compose(a: &Pose2, b: &Pose2) -> Pose2 {
+    let (s, c) = a.theta_rad.sin_cos();
+    Pose2::new(a.x_m + c * b.x_m - s * b.y_m, a.y_m + s * b.x_m + c * b.y_m, omobot_core::wrap_to_pi(a.theta_rad + b.theta_rad))
+}
+
+/// `a⁻¹ ∘ b`: `b` seen from `a`.
+fn between(a: &Pose2, b: &Pose2) -> Pose2 {
+    let (s, c) = a.theta_rad.sin_cos();
+    let (dx, dy) = (b.x_m - a.x_m, b.y_m - a.y_m);
+    Pose2::new(c * dx + s * dy, -s * dx + c * dy, omobot_core::wrap_to_pi(b.theta_rad - a.theta_rad))
+}
+
+/// Replays `bag` from the start pose `start` (`T_map_base` at the first odometry message):
+/// odometry moves the estimate, each scan corrects it against the bag's map (when it has one),
+/// and with a detector every camera frame is judged with the latest scan, `on_event` receiving
+/// its event (pose = the estimate). Messages of other types are counted and skipped.
+pub fn replay_bag(
+    bag: &Path,
+    start: Pose2,
+    mut detector: Option<&mut FallDetector>,
+    mut on_event: impl FnMut(&FallEvent),
+) -> Result<ReplaySummary, RosError> {
+    let mut reader = BagReader::open(bag)?;
+    let matcher = ScanMatcher::new(MatcherConfig::default());
+    let mut field: Option<Costmap> = None;
+    let mut scan: Option<LaserScan> = None;
+    let mut last_odom: Option<Pose2> = None;
+    let mut summary = ReplaySummary { pose: start, ..ReplaySummary::default() };
+    while let Some(message) = reader.next_message()? {
+        summary.messages += 1;
+        let type_name = message.connection.type_name.as_str();
+        if type_name == nav_msgs::OccupancyGrid::DESCRIPTION.ros_type_name {
+            let grid = convert::grid_from_ros(&message.decode::<nav_msgs::OccupancyGrid>()?)?;
+            field = Some(Costmap::from_config(&grid, &CostmapConfig::default()));
+            summary.had_map = true;
+        } else if type_name == nav_msgs::Odometry::DESCRIPTION.ros_type_name {
+            let msg = message.decode::<nav_msgs::Odometry>()?;
+            let p = &msg.pose.pose;
+            let odom = Pose2::new(p.position.x, p.position.y, convert::quaternion_yaw(&p.orientation));
+            if let Some(prev) = last_odom {
+                summary.pose = compose(&summary.pose, &between(&prev, &odom));
+            }
+            last_odom = Some(odom);
+            summary.odometry += 1;
+        } else if type_name == sensor_msgs::LaserScan::DESCRIPTION.ros_type_name {
+            let s = convert::scan_from_ros(&message.decode::<sensor_msgs::LaserScan>()?)?;
+            if let Some(field) = &field
+                && let Some(corrected) = matcher.correct(field, &s, &summary.pose)
+            {
+                summary.pose = corrected;
+                summary.localised += 1;
+            }
+            scan = Some(s);
+            summary.scans += 1;
+        } else if type_name == sensor_msgs::Image::DESCRIPTION.ros_type_name
+            || type_name == sensor_msgs::CompressedImage::DESCRIPTION.ros_type_name
+        {
+            let (image, frame_id) = if type_name == sensor_msgs::Image::DESCRIPTION.ros_type_name {
+                let msg = message.decode::<sensor_msgs::Image>()?;
+                (convert::image_to_rgb(&msg)?, msg.header.frame_id)
+            } else {
+                let msg = message.decode::<sensor_msgs::CompressedImage>()?;
+                (convert::compressed_to_rgb(&msg)?, msg.header.frame_id)
+            };
+            summary.frames += 1;
+            if let Some(detector) = detector.as_deref_mut() {
+                let detection = detector.detect(&image, scan.as_ref()).map_err(RosError::Vision)?;
+                let mut event = FallEvent::of_detection(&detection, &frame_id, message.t_s);
+                event.pose = Some([summary.pose.x_m, summary.pose.y_m, summary.pose.theta_rad]);
+                if detection.verdict() == Some(true) {
+                    summary.falls += 1;
+                }
+                on_event(&event);
+            }
+        }
+    }
+    Ok(summary)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn compose_and_between_are_inverse() {
+        let a = Pose2::new(1.0, -2.0, 2.5);
+        let b = Pose2::new(0.3, 0.4, -2.9);
+        let ab = compose(&a, &b);
+        let back = between(&a, &ab);
+        assert!((back.x_m - b.x_m).abs() < 1e-12 && (back.y_m - b.y_m).abs() < 1e-12);
+        assert!((back.theta_rad - b.theta_rad).abs() < 1e-12);
+    }
+}
