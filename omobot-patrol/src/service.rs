@@ -625,7 +625,7 @@ mod tests {
         assert_eq!((c.service.sim_speed, c.service.socket_path()), (1.0, PathBuf::from("out/robot/robot.sock")));
     }
 
-    /// A service on the built-in home (kitchen only, nobody there, no detector), fast.
+    /// A service on the built-in home (kitchen only, nobody there, no detector), 20× real time.
     fn service(dir: &Path, every_s: f64) -> RobotService {
         let world = World { people: Vec::<PersonSpec>::new(), ..World::builtin_home() };
         let config = ServiceConfig {
@@ -633,7 +633,9 @@ mod tests {
             out_dir: dir.to_path_buf(),
             order: vec!["kitchen".into()],
             detector: false,
-            sim_speed: 200.0,
+            // Fast, but a round still lasts seconds of wall time, so a loaded machine cannot let
+            // one end between the test's look at the status and its request.
+            sim_speed: 20.0,
             ..ServiceConfig::default()
         };
         let mut options = config.runner_options(world, ImageBank::from_labelled(Vec::new()));
