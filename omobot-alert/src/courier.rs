@@ -404,6 +404,16 @@ pub struct CourierHandle {
 }
 
 impl CourierHandle {
+    /// Alerts waiting to be delivered, in the outbox and the fallback folder; `None` when a
+    /// folder cannot be listed.
+    pub fn pending_count(&self) -> Option<usize> {
+        let mut n = 0;
+        for outbox in self.shared.folders() {
+            n += outbox.pending().ok()?.len();
+        }
+        Some(n)
+    }
+
     /// Checks `route` (nothing is queued when it is invalid), stores the alert and its image
     /// durably, and wakes the sender. Only local files are written: this never waits on a server.
     pub fn raise(&self, alert: &Alert, image: Option<&[u8]>, route: &SinkSpec) -> Result<Raised, CourierError> {

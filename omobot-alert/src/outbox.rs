@@ -83,7 +83,7 @@ impl Default for RetryPolicy {
 impl RetryPolicy {
     /// Delay before attempt `attempts + 1` after `attempts` failures.
     pub fn delay_s(&self, attempts: u32) -> f64 {
-        (self.first_delay_s * 2f64.powi(attempts.saturating_sub(1).min(30) as i32)).min(self.max_delay_s)
+        omobot_core::doubling_delay_s(self.first_delay_s, self.max_delay_s, attempts)
     }
 }
 

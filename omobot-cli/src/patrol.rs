@@ -8,14 +8,12 @@ use std::process::ExitCode;
 use std::time::Duration;
 
 use clap::Args;
-use omobot_patrol::{
-    DetectorOptions, Landmarks, Patrol, PatrolRunner, RobotBackend, RoundReport, RoundSummary, RunnerOptions, Schedule, World,
-};
+use omobot_patrol::{DetectorOptions, Landmarks, Patrol, PatrolRunner, RobotBackend, RoundReport, RunnerOptions, Schedule, World};
 use omobot_vision::{BackendChoice, ClassifierKind, Pov};
 use plotters::prelude::*;
 
 use crate::plot::{finish, init_fonts, plot_err, write_png};
-use crate::round_print::{print_alerts, print_deliveries};
+use crate::round_print::{print_deliveries, print_round};
 use crate::sim_world::SimWorldArgs;
 
 #[derive(Args)]
@@ -90,7 +88,7 @@ pub fn run(args: PatrolArgs) -> anyhow::Result<ExitCode> {
         ..RunnerOptions::new(world, images, &args.out)
     };
     let mut runner = PatrolRunner::new(&config, options)?;
-    let run = runner.run(&schedule, print_round)?;
+    let run = runner.run(&schedule, |s| print_round(s, true))?;
     let truth = SimTruth::of(&runner);
     let png = args.out.join("patrol.png");
     plot(runner.patrol(), &run.reports, &truth, &png)?;
@@ -115,25 +113,6 @@ pub fn run(args: PatrolArgs) -> anyhow::Result<ExitCode> {
         png.display()
     );
     Ok(ExitCode::SUCCESS)
-}
-
-fn print_round(s: &RoundSummary) {
-    let r = &s.report;
-    println!(
-        "round {}: {} — {:.0} s simulated ({:.0} s charging), {:.1} m, {} frame(s), {:.1} s wall",
-        r.round,
-        r.outcome.name(),
-        r.ended_s - r.started_s,
-        r.charged_s,
-        r.distance_m,
-        r.frames.len(),
-        s.wall_s
-    );
-    for (t, e) in &r.events {
-        println!("  {t:>7.1} s  {e}");
-    }
-    print_alerts(&s.alerts);
-    print_deliveries(&s.deliveries);
 }
 
 /// What only the simulator knows: the true path, collisions and the world.

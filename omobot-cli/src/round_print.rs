@@ -2,6 +2,31 @@
 //! patrol` and the `omobot-robot` service binary.
 
 use omobot_alert::{Alert, CourierEvent, Raised};
+use omobot_patrol::RoundSummary;
+
+/// A finished round: its outcome, times, distance, frames and log; the round's events when
+/// `with_events`; then what it raised and what the courier delivered.
+pub fn print_round(s: &RoundSummary, with_events: bool) {
+    let r = &s.report;
+    println!(
+        "round {}: {} — {:.0} s ({:.0} s charging), {:.1} m, {} frame(s), {:.1} s wall; log {}",
+        r.round,
+        r.outcome.name(),
+        r.ended_s - r.started_s,
+        r.charged_s,
+        r.distance_m,
+        r.frames.len(),
+        s.wall_s,
+        s.log_path.display()
+    );
+    if with_events {
+        for (t, e) in &r.events {
+            println!("  {t:>7.1} s  {e}");
+        }
+    }
+    print_alerts(&s.alerts);
+    print_deliveries(&s.deliveries);
+}
 
 /// One line per alert a round raised: queued (with its id) or merged, degraded (loudly), or
 /// not raised and why.

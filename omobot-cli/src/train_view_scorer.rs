@@ -9,7 +9,8 @@ use std::process::ExitCode;
 use anyhow::Context;
 use clap::Args;
 use omobot_eval::{
-    ImageViews, Part, STUDIED_CRITERIA, Sample, ScorerFit, choice_accuracy, fit_view_scorer, study_views, worker_count, write_study,
+    Dataset, ImageViews, Part, STUDIED_CRITERIA, Sample, ScorerFit, choice_accuracy, fit_view_scorer, study_views, worker_count,
+    write_study,
 };
 use omobot_vision::{ClassifierKind, SearchKind, ViewCriterion, ViewPolicy, locate_model};
 
@@ -54,15 +55,12 @@ pub fn run(args: TrainViewScorerArgs) -> anyhow::Result<ExitCode> {
     let spec = args.pose.spec(&model, ViewPolicy::Human(human))?;
     let classifier = args.classifier.load(args.mlp.as_deref())?;
     let workers = worker_count::<std::io::Error>(args.pose.jobs)?;
-    let mut sets =
-        vec![(dataset.root.display().to_string(), dataset.samples.clone(), split.assign(&dataset.samples).into_iter().map(Some).collect())];
-    for path in &args.extra {
-        let copy = args.data.open_at(path, None)?;
-        let parts = split.assign_like(&dataset.samples, &copy.samples);
-        sets.push((copy.root.display().to_string(), copy.samples, parts));
-    }
+    let extra: Vec<Dataset> = args.extra.iter().map(|p| args.data.open_at(p, None)).collect::<anyhow::Result<_>>()?;
+    let sets: Vec<&Dataset> = std::iter::once(&dataset).chain(&extra).collect();
     let (mut train, mut val): (Vec<ImageViews>, Vec<(String, Vec<ImageViews>)>) = (Vec::new(), Vec::new());
-    for (root, samples, parts) in &sets {
+    for set in &sets {
+        // Each image takes its group's part of the main dataset's split (the main set's own included).
+        let (root, samples, parts) = (set.root.display().to_string(), &set.samples, split.assign_like(&dataset.samples, &set.samples));
         let used: Vec<(&Sample, Part)> =
             samples.iter().zip(parts).filter_map(|(s, p)| p.filter(|p| *p != Part::Test).map(|p| (s, p))).collect();
         let chosen: Vec<&Sample> = used.iter().map(|(s, _)| *s).collect();
@@ -76,12 +74,12 @@ pub fn run(args: TrainViewScorerArgs) -> anyhow::Result<ExitCode> {
                 Err(e) => eprintln!("error: {}: {e:#}", sample.path.display()),
             }
         }
-        val.push((root.clone(), set_val));
+        val.push((root, set_val));
     }
     let views_of = |ims: &[ImageViews]| ims.iter().map(|im| im.features.iter().flatten().count()).sum::<usize>();
     println!("training: {} image(s), {} view(s) with a person", train.len(), views_of(&train));
     let record = serde_json::json!({
-        "data": sets.iter().map(|(root, _, _)| root.clone()).collect::<Vec<_>>(),
+        "data": sets.iter().map(|set| set.root.display().to_string()).collect::<Vec<_>>(),
         "split": { "seed": split.seed, "test_fraction": split.test_fraction, "val_fraction": split.val_fraction,
                    "note": "fitted on the train groups; the validation groups only report; the test groups unused" },
         "target": format!("the view's full-size verdict by `{}` is right", args.classifier.name()),

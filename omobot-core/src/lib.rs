@@ -11,6 +11,7 @@
 //! - Angles are radians, distances metres, unless a name says otherwise.
 
 mod angle;
+mod backoff;
 mod camera;
 mod file;
 mod homography;
@@ -20,6 +21,7 @@ mod stable_hash;
 mod viewpoint;
 
 pub use angle::wrap_to_pi;
+pub use backoff::doubling_delay_s;
 pub use camera::{CameraError, Distortion, OMOBOT_CAMERA_HFOV_RAD, PinholeCamera};
 pub use file::{FileError, MAX_CONFIG_FILE_BYTES, read_bounded, read_bounded_text, regular_file_size, write_whole};
 pub use homography::{Homography, plane_induced_homography};

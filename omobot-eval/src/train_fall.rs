@@ -150,8 +150,7 @@ pub fn train_fall_mlp(
     let mut extra_use = Vec::new();
     let mut robot_val: Vec<Vec<(bool, Vec<omobot_core::Person>)>> = Vec::new();
     for (d, set) in std::iter::once(dataset).chain(extra).enumerate() {
-        let set_parts =
-            if d == 0 { parts.iter().copied().map(Some).collect() } else { plan.split.assign_like(&dataset.samples, &set.samples) };
+        let set_parts = plan.split.assign_like(&dataset.samples, &set.samples);
         let part_of = |i: usize| set_parts[i];
         let used: Vec<(usize, Part)> = (0..set.samples.len())
             .filter_map(|i| part_of(i).map(|p| (i, p)))

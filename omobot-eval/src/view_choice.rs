@@ -8,7 +8,7 @@ use std::path::Path;
 
 use omobot_vision::{
     FallClassifier, FallDetector, VIEW_FEATURE_COUNT, VIEW_FEATURES, VIEW_SCORER_FORMAT, Verdict, ViewCriterion, ViewScorer, VisionError,
-    load_rgb, person_in_view, view_features,
+    best_view, load_rgb, person_in_view, view_features,
 };
 use serde::Serialize;
 
@@ -31,9 +31,6 @@ pub struct ImageViews {
     pub fallen: bool,
     /// Per view: the features, `None` when the view had no person at the ranking size.
     pub features: Vec<Option<[f32; VIEW_FEATURE_COUNT]>>,
-    /// Per view: the rank value of each of [`STUDIED_CRITERIA`] but the learned one (best score,
-    /// keypoints, agreement), at the ranking size.
-    pub ranks: Vec<[f32; 3]>,
     /// Per view: the full-size verdict is right (no person judged counts as "not fallen").
     pub right: Vec<bool>,
 }
@@ -67,12 +64,6 @@ fn image_views(
     let at_rank = detector.estimator_mut().detect_each_view(&image, &views, rank_size)?;
     let at_full = detector.estimator_mut().detect_each_view(&image, &views, full_size)?;
     let features = view_features(&at_rank, &views);
-    let mut ranks: Vec<[f32; 3]> = vec![[0.0; 3]; views.len()];
-    for (c, criterion) in STUDIED_CRITERIA[..3].iter().enumerate() {
-        for (slot, value) in ranks.iter_mut().zip(criterion.rank(&at_rank, &views)?) {
-            slot[c] = value;
-        }
-    }
     let right = at_full
         .iter()
         .zip(&views)
@@ -81,7 +72,7 @@ fn image_views(
             fallen == sample.fallen
         })
         .collect();
-    Ok(ImageViews { image: sample.name.clone(), fallen: sample.fallen, features, ranks, right })
+    Ok(ImageViews { image: sample.name.clone(), fallen: sample.fallen, features, right })
 }
 
 /// How often each criterion's chosen view gives the right verdict, over images with a person in
@@ -103,18 +94,8 @@ impl ChoiceAccuracy {
     }
 }
 
-fn argmax(values: impl Iterator<Item = f32>) -> Option<usize> {
-    let mut best: Option<(usize, f32)> = None;
-    for (i, v) in values.enumerate() {
-        if v > 0.0 && best.is_none_or(|(_, b)| v > b) {
-            best = Some((i, v));
-        }
-    }
-    best.map(|(i, _)| i)
-}
-
 /// The choice accuracy of the three fixed criteria and of `scorer`, plus the oracle (some view is
-/// right) and the first view's (no search) for scale.
+/// right) and a majority vote of the views for scale.
 pub fn choice_accuracy(images: &[ImageViews], scorer: &ViewScorer) -> Vec<ChoiceAccuracy> {
     let mut out: Vec<ChoiceAccuracy> = STUDIED_CRITERIA
         .iter()
@@ -125,13 +106,7 @@ pub fn choice_accuracy(images: &[ImageViews], scorer: &ViewScorer) -> Vec<Choice
         if im.features.iter().all(Option::is_none) {
             continue;
         }
-        let learned: Vec<f32> = im.features.iter().map(|f| f.as_ref().map_or(0.0, |f| scorer.probability(f))).collect();
-        let picks = [
-            argmax(im.ranks.iter().map(|r| r[0])),
-            argmax(im.ranks.iter().map(|r| r[1])),
-            argmax(im.ranks.iter().map(|r| r[2])),
-            argmax(learned.into_iter()),
-        ];
+        let picks = STUDIED_CRITERIA.map(|c| best_view(&c.rank_features(&im.features, Some(scorer))));
         for (slot, pick) in out.iter_mut().zip(picks) {
             slot.images += 1;
             slot.right += usize::from(pick.is_some_and(|i| im.right[i]));
@@ -234,7 +209,6 @@ mod tests {
             image: "a.jpg".into(),
             fallen: true,
             features: rows.iter().map(|(s, _)| Some(std::array::from_fn(|k| if k == 0 { *s } else { 0.1 }))).collect(),
-            ranks: rows.iter().map(|(s, _)| [*s, *s, *s]).collect(),
             right: rows.iter().map(|(_, r)| *r).collect(),
         }
     }

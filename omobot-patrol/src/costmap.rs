@@ -212,24 +212,6 @@ impl Costmap {
         self.footprint.as_ref().map_or(self.inflation_m - self.lethal_m, |l| l.clearance_m)
     }
 
-    /// The sampled yaws that fit a cell (the footprint at them keeps the padding), radians; for
-    /// the disc, `[0]` when the cell is traversable.
-    pub fn free_yaws_rad(&self, i: usize, j: usize) -> Vec<f64> {
-        match &self.footprint {
-            Some(l) => {
-                let mask = self.mask(&l.free, i, j);
-                l.yaws_rad.iter().enumerate().filter(|(k, _)| mask & (1 << k) != 0).map(|(_, y)| *y).collect()
-            }
-            None => {
-                if self.traversable(i, j) {
-                    vec![0.0]
-                } else {
-                    Vec::new()
-                }
-            }
-        }
-    }
-
     fn mask(&self, masks: &[u32], i: usize, j: usize) -> u32 {
         if i < self.width && j < self.height { masks[j * self.width + i] } else { 0 }
     }

@@ -25,10 +25,15 @@ fn one() -> f64 {
     1.0
 }
 
+/// The yaw of a rotation about z given as a quaternion's (qz, qw): 2·atan2(qz, qw), radians.
+pub(crate) fn planar_yaw_rad(qz: f64, qw: f64) -> f64 {
+    2.0 * qz.atan2(qw)
+}
+
 impl QuatPose {
     /// As a planar pose (yaw = 2·atan2(qz, qw)).
     pub fn pose(&self) -> Pose2 {
-        Pose2::new(self.x, self.y, 2.0 * self.qz.atan2(self.qw))
+        Pose2::new(self.x, self.y, planar_yaw_rad(self.qz, self.qw))
     }
 
     /// From a planar pose.

@@ -67,7 +67,9 @@ pub use map::{Cell, MAX_MAP_IMAGE_BYTES, MapError, MapYaml, MapYamlError, Occupa
 pub use mission::{MissionError, Patrol};
 pub use perception::{Perception, PerceptionError};
 pub use planner::{PlanError, PlannerConfig, path_length_m, plan, reachable_from, segment_clear, turning_spot};
-pub use reach::{PoseReach, ReachError, ReachReport, RecordedPose, parse_recorded_poses, pose_reach, reach_report};
+pub use reach::{
+    MAX_RECORDED_POSES_BYTES, PoseReach, ReachError, ReachReport, RecordedPose, parse_recorded_poses, pose_reach, reach_report,
+};
 pub use report::{FrameRecord, RoundOutcome, RoundReport, Visit};
 pub use round_control::{RoundControl, RoundPhase};
 pub use runner::{

@@ -15,13 +15,14 @@ use crate::dock::{dock_and_charge, return_to_dock};
 use crate::landmarks::Landmarks;
 use crate::map::OccupancyGrid;
 use crate::navigator::{NavOutcome, Navigator};
-use crate::observe::{CameraRig, Observer, png_bytes};
+use crate::observe::{CameraRig, Observer};
 use crate::perception::{Perception, PerceptionError};
 use crate::report::{RoundOutcome, RoundReport};
 use crate::robot::Robot;
 use crate::round_control::{Controlled, RoundControl, RoundPhase};
 use crate::round_log::RoundLog;
 use crate::search::search;
+use omobot_vision::png_bytes;
 
 /// Errors that end a mission (not outcomes: those are [`RoundOutcome`]).
 #[derive(Debug, thiserror::Error)]
@@ -78,8 +79,9 @@ impl<B: RobotBackend> Patrol<B> {
     /// A patrol starting at `start` (`T_map_robot`, known: the robot starts on its dock or home),
     /// without a perception (rounds then never see anyone; see [`Patrol::with_perception`]).
     pub fn new(backend: B, map: OccupancyGrid, landmarks: Landmarks, config: MissionConfig, start: Pose2) -> Self {
-        let bands = config.costmap;
-        let costmap = Costmap::new(&map, bands.lethal_m, bands.inflation_m, bands.falloff_m);
+        // One costmap of the map (the footprint's or the disc's): the navigator plans on it, the
+        // robot localises against its distance field.
+        let costmap = Costmap::from_config(&map, &config.costmap);
         let navigator = Navigator::new(map, costmap.clone(), &config);
         let robot = Robot::new(Controlled::new(backend), start, costmap, &config);
         let rig = CameraRig { calibration: config.camera.clone(), lidar_offset_m: config.safety.lidar_offset_m };
@@ -189,7 +191,7 @@ impl<B: RobotBackend> Patrol<B> {
 
     /// The round as [`Patrol::run_round`] runs it, once the order is checked and counted.
     fn play_round(&mut self, order: &[String]) -> Result<RoundReport, MissionError> {
-        self.navigator.reset(&self.robot);
+        self.navigator.reset();
         let mut log = RoundLog::new(self.rounds, self.robot.time_s(), self.robot.voltage_v(), self.config.control.trajectory_period_s);
         let mut fall = None;
         let played = self.wait(self.config.round_start_settle_s).and_then(|()| self.play(order, &mut log, &mut fall));

@@ -73,10 +73,10 @@ pub(crate) struct Navigator {
 }
 
 impl Navigator {
-    /// A navigator on `map`, whose disc costmap `map_costmap` is (with a footprint in the
-    /// config, the navigator builds the footprint's costmap of `map` instead).
+    /// A navigator on `map`, whose costmap (`Costmap::from_config` of `config.costmap`)
+    /// `map_costmap` is.
     pub(crate) fn new(map: OccupancyGrid, map_costmap: Costmap, config: &MissionConfig) -> Self {
-        let base = if config.costmap.footprint.is_some() { Costmap::from_config(&map, &config.costmap) } else { map_costmap };
+        let base = map_costmap;
         Self {
             layer: ObstacleLayer { dynamic: map.clone(), map, costmap: base.clone(), base, bands: config.costmap, learned: false },
             config: config.navigator,
@@ -92,7 +92,7 @@ impl Navigator {
     }
 
     /// Forgets the obstacles learnt in the last round.
-    pub(crate) fn reset<B: RobotBackend>(&mut self, _robot: &Robot<B>) {
+    pub(crate) fn reset(&mut self) {
         self.layer.dynamic = self.layer.map.clone();
         self.layer.costmap = self.layer.base.clone();
         self.layer.learned = false;
@@ -166,7 +166,7 @@ impl Navigator {
                     // Nav2's "clear costmap" recovery: obstacles learnt earlier (a person who has
                     // since moved, a corrupted turn) may be what closes the way; forget them once.
                     cleared = true;
-                    self.reset(robot);
+                    self.reset();
                     log.event(robot.time_s(), "no path with the obstacles learnt this round: cleared them, replanning".to_string());
                     continue 'replan;
                 }

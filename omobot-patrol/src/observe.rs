@@ -3,7 +3,6 @@
 //! fallen one, else the best) are kept for an alert, and a frame with persons is annotated (kept
 //! in memory, and written as PNG when a frames folder is set).
 
-use std::io::Cursor;
 use std::path::PathBuf;
 
 use image::RgbImage;
@@ -109,11 +108,4 @@ impl Observer {
         log.frame(record.clone());
         Ok(Some(Observation { record, annotated, persons, person_position }))
     }
-}
-
-/// PNG bytes of an image.
-pub(crate) fn png_bytes(image: &RgbImage) -> Result<Vec<u8>, image::ImageError> {
-    let mut out = Cursor::new(Vec::new());
-    image.write_to(&mut out, image::ImageFormat::Png)?;
-    Ok(out.into_inner())
 }

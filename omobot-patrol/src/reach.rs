@@ -26,7 +26,7 @@ pub enum ReachError {
         path: PathBuf,
         /// Why.
         #[source]
-        source: std::io::Error,
+        source: omobot_core::FileError,
     },
     /// The map could not be loaded.
     #[error(transparent)]
@@ -90,7 +90,7 @@ pub fn parse_recorded_poses(json: &str) -> Result<Vec<RecordedPose>, ReachError>
                 if c.len() != 4 || c.iter().any(|v| !v.is_finite()) || c[2].hypot(c[3]) < 1e-9 {
                     return Err(bad("Rotation is not a finite quaternion [qx, qy, qz, qw]"));
                 }
-                Some(2.0 * c[2].atan2(c[3]))
+                Some(crate::landmarks::planar_yaw_rad(c[2], c[3]))
             }
         };
         let time_s = r.get("time").and_then(serde_json::Value::as_f64);
@@ -235,17 +235,23 @@ pub struct ReachReport {
     pub disc: PoseReach,
 }
 
-fn read(path: &Path) -> Result<String, ReachError> {
-    std::fs::read_to_string(path).map_err(|source| ReachError::Read { path: path.to_path_buf(), source })
+/// The most bytes read of the recorded poses (1629 poses are about 0.2 MB).
+pub const MAX_RECORDED_POSES_BYTES: u64 = 64 << 20;
+
+fn read(path: &Path, max_bytes: u64) -> Result<String, ReachError> {
+    omobot_core::read_bounded_text(path, max_bytes).map_err(|source| ReachError::Read { path: path.to_path_buf(), source })
 }
 
 /// Runs [`pose_reach`] on the Omobot data folder `omobot_js` for the robot's footprint and for
 /// its disc, with the default planner.
 pub fn reach_report(omobot_js: &Path) -> Result<ReachReport, ReachError> {
     let map = OccupancyGrid::load(&omobot_js.join("maps/map_201.yaml"))?;
-    let landmarks = Landmarks::from_json(&read(&omobot_js.join("landmarks.json"))?)?;
-    let poses = parse_recorded_poses(&read(&omobot_js.join("data/base_footprint_points.json"))?)?;
-    let footprint = Footprint::from_costmap_yaml(&read(&omobot_js.join("config/nav_param/costmap_common_params.yaml"))?)?;
+    let landmarks = Landmarks::from_json(&read(&omobot_js.join("landmarks.json"), omobot_core::MAX_CONFIG_FILE_BYTES)?)?;
+    let poses = parse_recorded_poses(&read(&omobot_js.join("data/base_footprint_points.json"), MAX_RECORDED_POSES_BYTES)?)?;
+    let footprint = Footprint::from_costmap_yaml(&read(
+        &omobot_js.join("config/nav_param/costmap_common_params.yaml"),
+        omobot_core::MAX_CONFIG_FILE_BYTES,
+    )?)?;
     let robot = RobotConfig::read(&omobot_js.join("config/omobot.yaml"))?;
     let planner = PlannerConfig::default();
     let with_footprint = CostmapConfig { footprint: Some(footprint), ..CostmapConfig::for_robot(&robot) };

@@ -470,7 +470,6 @@ pub struct PatrolRunner {
     route: SinkSpec,
     raised_live: RaisedLive,
     out_dir: PathBuf,
-    outbox_dirs: Vec<PathBuf>,
 }
 
 /// What the mission raised during the round, for its summary.
@@ -566,7 +565,6 @@ impl PatrolRunner {
         if let Some(dir) = options.fallback_outbox {
             courier_config.fallback_dir = Some(dir);
         }
-        let outbox_dirs = std::iter::once(courier_config.outbox_dir.clone()).chain(courier_config.fallback_dir.clone()).collect();
         courier_config.default_route = Some(route.clone());
         let courier = Courier::start(courier_config, options.sink_factory.unwrap_or_else(default_sink_factory))?;
         let raised_live = RaisedLive::default();
@@ -575,7 +573,7 @@ impl PatrolRunner {
         if let Some(d) = detector {
             patrol = patrol.with_perception(d);
         }
-        Ok(Self { patrol, order, courier, route, raised_live, out_dir: options.out_dir, outbox_dirs })
+        Ok(Self { patrol, order, courier, route, raised_live, out_dir: options.out_dir })
     }
 
     /// Watches the rounds and waits with `control` ([`Patrol::set_control`]): a stop request
@@ -594,9 +592,9 @@ impl PatrolRunner {
         Ok(self.patrol.stop_motors()?)
     }
 
-    /// The outbox folders alerts wait in: `OUT/outbox`, then the fallback folder.
-    pub fn outbox_dirs(&self) -> &[PathBuf] {
-        &self.outbox_dirs
+    /// A handle on the runner's alert courier (to count the alerts still waiting, say).
+    pub fn courier_handle(&self) -> CourierHandle {
+        self.courier.handle()
     }
 
     /// The output folder (`round-N.json`, `frames/`, `outbox/`, `alerts/`).

@@ -13,7 +13,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex, MutexGuard, PoisonError};
 use std::time::{Duration, Instant};
 
-use omobot_alert::{CourierEvent, Outbox, RetryPolicy, ShutdownReport};
+use omobot_alert::{CourierEvent, CourierHandle, ShutdownReport};
 use omobot_drive::BodyTwist;
 use serde::{Deserialize, Serialize};
 
@@ -326,7 +326,7 @@ struct Shared {
     core: Mutex<Core>,
     round_requested: AtomicBool,
     control: RoundControl,
-    outbox_dirs: Vec<PathBuf>,
+    courier: CourierHandle,
     started: Instant,
 }
 
@@ -346,15 +346,6 @@ impl std::fmt::Debug for ServiceHandle {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("ServiceHandle").field("status", &self.status()).finish()
     }
-}
-
-/// Alerts waiting in `dirs` (those that exist); `None` when one cannot be read.
-fn pending_alerts(dirs: &[PathBuf]) -> Option<usize> {
-    let mut n = 0;
-    for dir in dirs.iter().filter(|d| d.is_dir()) {
-        n += Outbox::open(dir, RetryPolicy::default()).and_then(|o| o.pending()).ok()?.len();
-    }
-    Some(n)
 }
 
 impl ServiceHandle {
@@ -377,7 +368,7 @@ impl ServiceHandle {
             on_dock: s.control.on_dock(),
             rounds_done: core.rounds_done,
             last_round: core.last_round.clone(),
-            pending_alerts: pending_alerts(&s.outbox_dirs),
+            pending_alerts: s.courier.pending_count(),
             next_round_in_s,
             uptime_s: s.started.elapsed().as_secs_f64(),
         }
@@ -442,7 +433,7 @@ impl RobotService {
             core: Mutex::new(Core { state: ServiceState::Idle, round: None, rounds_done: 0, last_round: None, next_round_at: None }),
             round_requested: AtomicBool::new(false),
             control,
-            outbox_dirs: runner.outbox_dirs().to_vec(),
+            courier: runner.courier_handle(),
             started: Instant::now(),
         });
         Ok(Self {

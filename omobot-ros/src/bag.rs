@@ -429,6 +429,9 @@ impl BagReader {
     /// Opens a bag (at most [`MAX_BAG_BYTES`]) and checks its magic line.
     pub fn open(path: &Path) -> Result<Self, RosError> {
         let io = |source| RosError::Io { path: path.to_path_buf(), source };
+        let not_a_bag = |source| RosError::BagFile { path: path.to_path_buf(), source };
+        // A regular file within the bound, checked before opening (a FIFO would block the open).
+        omobot_core::regular_file_size(path, MAX_BAG_BYTES).map_err(not_a_bag)?;
         let file = File::open(path).map_err(io)?;
         let file_bytes = file.metadata().map_err(io)?.len();
         if file_bytes > MAX_BAG_BYTES {

@@ -50,6 +50,15 @@ pub enum RosError {
         #[source]
         source: std::io::Error,
     },
+    /// A bag file is not a regular file, or is larger than [`crate::MAX_BAG_BYTES`].
+    #[error("bag file {}", path.display())]
+    BagFile {
+        /// The file.
+        path: std::path::PathBuf,
+        /// Why.
+        #[source]
+        source: omobot_core::FileError,
+    },
     /// A bag file is not a valid ROS bag 2.0 file.
     #[error("bag file: {0}")]
     Bag(String),

@@ -5,13 +5,13 @@
 
 use std::future::Future;
 use std::path::PathBuf;
-use std::time::{Duration, SystemTime, UNIX_EPOCH};
+use std::time::Duration;
 
 use image::RgbImage;
 use omobot_core::LaserScan;
 use omobot_drive::{BodyTwist, Pose2};
 use omobot_patrol::{OccupancyGrid, RobotBackend};
-use omobot_vision::{FallDetector, FrameDetection, Verdict};
+use omobot_vision::{FallDetector, FrameDetection};
 use roslibrust::ros1::{NodeHandle, Publisher};
 use serde::{Deserialize, Serialize};
 use tokio::sync::{mpsc, watch};
@@ -111,11 +111,6 @@ impl FallEvent {
     pub fn to_msg(&self) -> Result<std_msgs::String, RosError> {
         Ok(std_msgs::String { data: serde_json::to_string(self).map_err(RosError::Json)? })
     }
-}
-
-/// Seconds since the epoch, now.
-fn wall_s() -> f64 {
-    SystemTime::now().duration_since(UNIX_EPOCH).map(|d| d.as_secs_f64()).unwrap_or(0.0)
 }
 
 /// Connects to the master.
@@ -443,7 +438,7 @@ impl<B: RobotBackend> SimNode<B> {
                 }
             });
         }
-        let t0_s = wall_s();
+        let t0_s = omobot_alert::now_unix_s();
         let map_msg = convert::grid_to_ros(&self.map, frames::MAP, t0_s);
         Outputs::send(&mut out.bag, &map_pub, topics::MAP, t0_s, &map_msg).await?;
         let start = FallEvent::round("round_start", t0_s);
@@ -487,7 +482,7 @@ impl<B: RobotBackend> SimNode<B> {
                             tokio::task::block_in_place(|| detector.detect(&frame.image, Some(&scan))).map_err(RosError::Vision)?;
                         let mut event = FallEvent::of_detection(&detection, frames::CAMERA, t_s);
                         event.pose = Some([odom.x_m, odom.y_m, odom.theta_rad]);
-                        if detection.verdicts.contains(&Verdict::Fallen) {
+                        if detection.verdict() == Some(true) {
                             summary.falls += 1;
                         }
                         Outputs::send(&mut out.bag, &out.events, topics::EVENTS, t_s, &event.to_msg()?).await?;

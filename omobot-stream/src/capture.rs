@@ -47,8 +47,7 @@ impl Default for ReconnectPolicy {
 impl ReconnectPolicy {
     /// The wait before reopen attempt `attempt` (1-based), seconds.
     pub fn delay_s(&self, attempt: u32) -> f64 {
-        let doublings = attempt.saturating_sub(1).min(30);
-        (self.first_delay_s * f64::from(1u32 << doublings)).min(self.max_delay_s)
+        omobot_core::doubling_delay_s(self.first_delay_s, self.max_delay_s, attempt)
     }
 }
 

@@ -12,7 +12,7 @@ use image::{Rgb, RgbImage};
 use imageproc::drawing::{draw_filled_rect_mut, draw_text_mut, text_size};
 use imageproc::rect::Rect;
 use omobot_alert::{Alert, AlertKind, PersonVerdict};
-use omobot_vision::{ConfirmedFall, FallConfirmConfig, FallConfirmer, FallDetector, FrameDetection, Tracker, TrackerConfig};
+use omobot_vision::{ConfirmedFall, FallConfirmConfig, FallConfirmer, FallDetector, FrameDetection, Tracker, TrackerConfig, png_bytes};
 
 use crate::capture::{Capture, CaptureConfig, CaptureItem, CaptureNotice, Frame};
 use crate::error::{StreamError, WatchError};
@@ -211,20 +211,21 @@ pub fn watch_opened(
             Some(img) => sink.annotated(&frame, img, !confirmed.is_empty())?,
             None => None,
         };
+        // The picture is drawn whenever a fall is confirmed; encoded once for all of them.
+        let picture = match (&annotated, confirmed.is_empty()) {
+            (Some(img), false) => Some(png_bytes(img).map_err(|e| format!("encoding the picture: {e}"))),
+            _ => None,
+        };
         for fall in &confirmed {
             let index = update.assigned.iter().position(|id| *id == Some(fall.track_id));
             let bbox = index.map_or([0.0; 4], |i| detection.persons[i].bbox.to_array());
-            let (alert_id, alert) = match &annotated {
-                Some(img) => {
-                    let alert = fall_alert(fall, &frame, &detection);
-                    match encode_png(img) {
-                        Ok(png) => match sink.raise(&alert, &png) {
-                            Some(outcome) => (Some(alert.id.clone()), Some(outcome)),
-                            None => (None, None),
-                        },
-                        Err(e) => (Some(alert.id.clone()), Some(Err(format!("encoding the picture: {e}")))),
-                    }
-                }
+            let alert = fall_alert(fall, &frame, &detection);
+            let (alert_id, alert) = match &picture {
+                Some(Ok(png)) => match sink.raise(&alert, png) {
+                    Some(outcome) => (Some(alert.id.clone()), Some(outcome)),
+                    None => (None, None),
+                },
+                Some(Err(why)) => (Some(alert.id.clone()), Some(Err(why.clone()))),
                 None => (None, None),
             };
             sink.event(&WatchEvent::Fall {
@@ -297,11 +298,4 @@ fn draw(image: &RgbImage, detection: &FrameDetection, assigned: &[Option<u64>]) 
         draw_text_mut(&mut out, Rgb([255, 255, 255]), x + 3, y + 3, scale, &font, &text);
     }
     out
-}
-
-/// `image` as PNG bytes.
-pub(crate) fn encode_png(image: &RgbImage) -> Result<Vec<u8>, image::ImageError> {
-    let mut png = Vec::new();
-    image.write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png)?;
-    Ok(png)
 }

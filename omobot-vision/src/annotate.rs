@@ -97,13 +97,21 @@ pub fn annotate(image: &RgbImage, persons: &[Person], verdicts: &[Verdict]) -> R
     out
 }
 
-/// Writes an image as PNG, creating parent folders.
+/// An image encoded as PNG in memory (an alert's picture, a published frame).
+pub fn png_bytes(image: &RgbImage) -> Result<Vec<u8>, image::ImageError> {
+    let mut png = Vec::new();
+    image.write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png)?;
+    Ok(png)
+}
+
+/// Writes an image as PNG, creating parent folders; the file appears whole or not at all.
 pub fn save_png(image: &RgbImage, path: &Path) -> Result<(), VisionError> {
     let err = |source: crate::error::Cause| VisionError::ImageWrite { path: path.to_path_buf(), source };
     if let Some(parent) = path.parent().filter(|p| !p.as_os_str().is_empty()) {
         std::fs::create_dir_all(parent).map_err(|e| err(std::sync::Arc::new(e)))?;
     }
-    image.save_with_format(path, image::ImageFormat::Png).map_err(|e| err(std::sync::Arc::new(e)))
+    let png = png_bytes(image).map_err(|e| err(std::sync::Arc::new(e)))?;
+    omobot_core::write_whole(path, &png).map_err(|e| err(std::sync::Arc::new(e)))
 }
 
 #[cfg(test)]

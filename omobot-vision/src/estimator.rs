@@ -13,7 +13,7 @@ use crate::backend::{BackendChoice, InputSpec, PoseModel, RuntimeOptions, load_m
 use crate::decode::{DecodeParams, decode_predictions};
 use crate::error::VisionError;
 use crate::preprocess::{LetterboxGeometry, fill_input};
-use crate::scores::{ViewCriterion, best_score};
+use crate::scores::{ViewCriterion, best_score, best_view};
 
 /// Settings of the pipeline.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -288,7 +288,7 @@ impl PoseEstimator {
             None => {
                 let per_view = self.run_views(image, &homs, full)?;
                 let scores = criterion.rank(&per_view, views)?;
-                let best = argmax(&scores);
+                let best = best_view(&scores);
                 let persons = best.map(|i| per_view[i].clone()).unwrap_or_default();
                 (scores, persons, best)
             }
@@ -296,7 +296,7 @@ impl PoseEstimator {
                 let per_view = self.run_views(image, &homs, size)?;
                 let scores = criterion.rank(&per_view, views)?;
                 // Nothing at the reduced size: look at the middle view at full size.
-                let pick = argmax(&scores).unwrap_or(views.len() / 2);
+                let pick = best_view(&scores).unwrap_or(views.len() / 2);
                 let full = self.run_views(image, &[homs[pick]], full)?.pop().unwrap_or_default();
                 let best = if full.is_empty() { None } else { Some(pick) };
                 (scores, full, best)
@@ -328,16 +328,6 @@ impl PoseEstimator {
         let homs: Vec<Option<&Homography>> = views.iter().map(|v| Some(&v.homography)).collect();
         self.run_views(image, &homs, size)
     }
-}
-
-fn argmax(scores: &[f32]) -> Option<usize> {
-    let mut best: Option<usize> = None;
-    for (i, &s) in scores.iter().enumerate() {
-        if s > 0.0 && best.is_none_or(|b| s > scores[b]) {
-            best = Some(i);
-        }
-    }
-    best
 }
 
 /// Maps a person from model-input pixels to source pixels: undo the letterbox (into the virtual

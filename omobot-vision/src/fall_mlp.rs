@@ -230,7 +230,8 @@ impl FallMlp {
     /// Writes the weights file (pretty JSON).
     pub fn save(&self, path: &Path) -> Result<(), VisionError> {
         let text = serde_json::to_string_pretty(self)?;
-        std::fs::write(path, text + "\n").map_err(|source| VisionError::ClassifierFile { path: path.to_path_buf(), source })
+        omobot_core::write_whole(path, (text + "\n").as_bytes())
+            .map_err(|source| VisionError::ClassifierFile { path: path.to_path_buf(), source })
     }
 
     /// Standardises features ([`MlpInputs::extract`]) with the training set's mean and deviation.

@@ -26,7 +26,7 @@ mod scores;
 mod track;
 mod view_scorer;
 
-pub use annotate::{FONT_BYTES, annotate, save_png};
+pub use annotate::{FONT_BYTES, annotate, png_bytes, save_png};
 pub use backend::{BackendChoice, GraphOptimization, InputSpec, MAX_MODEL_BYTES, PoseModel, RuntimeOptions, load_model};
 pub use decode::{DecodeParams, decode_predictions, nms};
 pub use detector::{
@@ -51,7 +51,7 @@ pub use prefetch::{MAX_PREFETCH_DEPTH, Prefetch, Prefetched};
 pub use preprocess::{LetterboxGeometry, PAD_VALUE, fill_input, warp_image};
 pub use rotation::{QuarterTurn, RotationFallback, merge_rotated, rotate_frame, unrotate_person, unrotate_point};
 pub use runtime::{find_onnxruntime, loaded_library};
-pub use scores::{ViewCriterion, best_score};
+pub use scores::{ViewCriterion, best_score, best_view};
 pub use track::{MAX_TRACKS, Track, TrackUpdate, Tracker, TrackerConfig};
 pub use view_scorer::{
     EMBEDDED_VIEW_SCORER_JSON, MAX_VIEW_SCORER_BYTES, SURE_KEYPOINT_SCORE, VIEW_FEATURE_COUNT, VIEW_FEATURES, VIEW_SCORER_FORMAT,

@@ -5,7 +5,9 @@ use omobot_core::{Person, ViewSample};
 use serde::{Deserialize, Serialize};
 
 use crate::error::VisionError;
-use crate::view_scorer::{ViewScorer, best_person, view_agreement};
+use crate::view_scorer::{
+    FEATURE_AGREEMENT, FEATURE_BEST_SCORE, FEATURE_KEYPOINT_MEAN, VIEW_FEATURE_COUNT, ViewScorer, best_person, view_features,
+};
 
 /// The highest detection score among `persons` (0 without persons).
 ///
@@ -17,6 +19,23 @@ use crate::view_scorer::{ViewScorer, best_person, view_agreement};
 /// ```
 pub fn best_score(persons: &[Person]) -> f32 {
     persons.iter().map(|p| p.score).fold(0.0, f32::max)
+}
+
+/// The view a search keeps: the first with the highest rank value, `None` when no view has a
+/// rank above 0 (no person in any view).
+///
+/// ```
+/// assert_eq!(omobot_vision::best_view(&[0.2, 0.7, 0.7, 0.1]), Some(1));
+/// assert_eq!(omobot_vision::best_view(&[0.0, 0.0]), None);
+/// ```
+pub fn best_view(ranks: &[f32]) -> Option<usize> {
+    let mut best: Option<usize> = None;
+    for (i, &r) in ranks.iter().enumerate() {
+        if r > 0.0 && best.is_none_or(|b| r > ranks[b]) {
+            best = Some(i);
+        }
+    }
+    best
 }
 
 /// How the human-view search ranks its views.
@@ -66,11 +85,26 @@ impl ViewCriterion {
     pub fn rank(self, per_view: &[Vec<Person>], views: &[ViewSample]) -> Result<Vec<f32>, VisionError> {
         Ok(match self {
             Self::BestScore | Self::Keypoints => per_view.iter().map(|p| self.score(p)).collect(),
-            Self::Agreement => {
-                per_view.iter().zip(view_agreement(per_view)).map(|(p, agree)| best_score(p) * agree.unwrap_or(0.0)).collect()
-            }
-            Self::Learned => ViewScorer::default_scorer()?.rank(per_view, views),
+            Self::Agreement => self.rank_features(&view_features(per_view, views), None),
+            Self::Learned => self.rank_features(&view_features(per_view, views), Some(ViewScorer::default_scorer()?)),
         })
+    }
+
+    /// Every view's rank value from the views' [`view_features`] (`None`: no person, rank 0);
+    /// [`ViewCriterion::Learned`] reads them with `learned` (0 for every view without one).
+    pub fn rank_features(self, features: &[Option<[f32; VIEW_FEATURE_COUNT]>], learned: Option<&ViewScorer>) -> Vec<f32> {
+        if let (Self::Learned, Some(scorer)) = (self, learned) {
+            return scorer.rank_features(features);
+        }
+        features
+            .iter()
+            .map(|f| match (self, f) {
+                (_, None) | (Self::Learned, Some(_)) => 0.0,
+                (Self::BestScore, Some(f)) => f[FEATURE_BEST_SCORE],
+                (Self::Keypoints, Some(f)) => f[FEATURE_BEST_SCORE] * f[FEATURE_KEYPOINT_MEAN],
+                (Self::Agreement, Some(f)) => f[FEATURE_BEST_SCORE] * f[FEATURE_AGREEMENT],
+            })
+            .collect()
     }
 
     /// Lower-case name, as in reports.

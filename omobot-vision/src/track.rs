@@ -67,8 +67,6 @@ pub struct Track {
     pub hits: u64,
     /// Frames since the last match (0 when matched in the latest frame).
     pub missed: u32,
-    /// Index (in the latest update's detections) of the detection matched in the latest frame.
-    pub detection: Option<usize>,
 }
 
 impl Track {
@@ -162,9 +160,6 @@ impl Tracker {
             .filter(|(_, (b, s))| *s >= c.low_score && *s < c.high_score && valid(b))
             .map(|(i, (b, _))| (i, *b))
             .collect();
-        for t in &mut self.tracks {
-            t.detection = None;
-        }
         let all: Vec<usize> = (0..self.tracks.len()).collect();
         let mut matches = associate(&self.tracks, &all, &high, c.match_iou);
         let free: Vec<usize> = all.iter().copied().filter(|t| !matches.iter().any(|m| m.0 == *t)).collect();
@@ -181,7 +176,6 @@ impl Tracker {
             track.score = score;
             track.hits += 1;
             track.missed = 0;
-            track.detection = Some(d);
             assigned[d] = Some(track.id);
         }
         for (t, track) in self.tracks.iter_mut().enumerate() {
@@ -204,7 +198,7 @@ impl Tracker {
             }
             let id = self.next_id;
             self.next_id += 1;
-            self.tracks.push(Track { id, bbox: b, velocity: [0.0; 4], score: detections[d].1, hits: 1, missed: 0, detection: Some(d) });
+            self.tracks.push(Track { id, bbox: b, velocity: [0.0; 4], score: detections[d].1, hits: 1, missed: 0 });
             assigned[d] = Some(id);
             started.push(id);
         }

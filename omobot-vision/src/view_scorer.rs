@@ -34,6 +34,13 @@ pub const VIEW_FEATURES: [&str; VIEW_FEATURE_COUNT] = [
 /// Number of view features.
 pub const VIEW_FEATURE_COUNT: usize = 9;
 
+/// Index of the best person's score in [`VIEW_FEATURES`].
+pub(crate) const FEATURE_BEST_SCORE: usize = 0;
+/// Index of the best person's mean keypoint confidence in [`VIEW_FEATURES`].
+pub(crate) const FEATURE_KEYPOINT_MEAN: usize = 1;
+/// Index of the agreement with the other views in [`VIEW_FEATURES`].
+pub(crate) const FEATURE_AGREEMENT: usize = 4;
+
 /// Keypoints at least this sure count in the agreement and the "sure" share.
 pub const SURE_KEYPOINT_SCORE: f32 = 0.5;
 
@@ -134,7 +141,12 @@ impl ViewScorer {
 
     /// Every view's rank value: its probability, 0 for a view without persons.
     pub fn rank(&self, per_view: &[Vec<Person>], views: &[ViewSample]) -> Vec<f32> {
-        view_features(per_view, views).iter().map(|f| f.as_ref().map_or(0.0, |f| self.probability(f))).collect()
+        self.rank_features(&view_features(per_view, views))
+    }
+
+    /// [`ViewScorer::rank`] from the views' [`view_features`] (`None`: no person, rank 0).
+    pub fn rank_features(&self, features: &[Option<[f32; VIEW_FEATURE_COUNT]>]) -> Vec<f32> {
+        features.iter().map(|f| f.as_ref().map_or(0.0, |f| self.probability(f))).collect()
     }
 }
 

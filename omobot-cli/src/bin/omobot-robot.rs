@@ -20,10 +20,10 @@ use std::sync::Arc;
 
 use anyhow::Context;
 use clap::Parser;
-use omobot_patrol::{RobotService, RoundSummary, ServiceError, ServiceEvent, ServiceReport};
+use omobot_patrol::{RobotService, ServiceError, ServiceEvent, ServiceReport};
 use signal_hook::consts::{SIGINT, SIGTERM};
 
-use crate::round_print::{print_alerts, print_deliveries};
+use crate::round_print::{print_deliveries, print_round};
 use crate::sim_world::SimWorldArgs;
 
 /// The Omobot robot service: patrol rounds on a schedule and on request, until SIGTERM.
@@ -81,28 +81,11 @@ fn print_event(event: ServiceEvent<'_>) {
     match event {
         ServiceEvent::Listening { socket } => println!("listening on {} (commands: status, round, stop)", socket.display()),
         ServiceEvent::RoundStarted { round, trigger } => println!("round {round} started ({trigger:?})"),
-        ServiceEvent::RoundFinished { summary, .. } => print_round(summary),
+        ServiceEvent::RoundFinished { summary, .. } => print_round(summary, false),
         ServiceEvent::RoundStopped { round } => println!("round {round} stopped unfinished (no round log)"),
         ServiceEvent::Deliveries(events) => print_deliveries(events),
         ServiceEvent::Stopping => println!("stopping: the motors first, then the alerts"),
     }
-}
-
-fn print_round(s: &RoundSummary) {
-    let r = &s.report;
-    println!(
-        "round {}: {} — {:.0} s ({:.0} s charging), {:.1} m, {} frame(s), {:.1} s wall; log {}",
-        r.round,
-        r.outcome.name(),
-        r.ended_s - r.started_s,
-        r.charged_s,
-        r.distance_m,
-        r.frames.len(),
-        s.wall_s,
-        s.log_path.display()
-    );
-    print_alerts(&s.alerts);
-    print_deliveries(&s.deliveries);
 }
 
 fn print_report(report: &ServiceReport) {
