@@ -172,11 +172,16 @@ impl PoseArgs {
 
     /// A pose run of `model` with `policy`.
     pub fn spec(&self, model: &Path, policy: ViewPolicy) -> anyhow::Result<PoseRunSpec> {
+        let rotation = self.rotation()?;
+        Ok(PoseRunSpec { model: model.to_path_buf(), backend: self.backend, detect: self.detect_config()?, policy, rotation })
+    }
+
+    /// The ±90° rotation fallback (`None` with --no-rotation), checked.
+    pub fn rotation(&self) -> anyhow::Result<Option<RotationFallback>> {
         if !(0.0..=1.0).contains(&self.rotate_below) {
             bail!("--rotate-below must be in [0, 1]");
         }
-        let rotation = (!self.no_rotation).then_some(RotationFallback { below_score: self.rotate_below });
-        Ok(PoseRunSpec { model: model.to_path_buf(), backend: self.backend, detect: self.detect_config()?, policy, rotation })
+        Ok((!self.no_rotation).then_some(RotationFallback { below_score: self.rotate_below }))
     }
 
     /// The settings in words, for reports.
@@ -228,6 +233,22 @@ pub fn parse_range(text: &str) -> anyhow::Result<Vec<f64>> {
         bail!("list `{text}` has more than {MAX_RANGE_VALUES} values");
     }
     Ok(values)
+}
+
+/// Where a run's alerts go besides its output folder (`omobot patrol`, `omobot ros sim|robot`):
+/// responders, SMTP server and the second folder of the outbox.
+#[derive(Args, Clone, Debug, Default)]
+pub struct AlertArgs {
+    /// Responder address for alerts (repeat for several; default: the configuration's [alerts] to,
+    /// else responder@localhost).
+    #[arg(long = "alert-to")]
+    pub alert_to: Vec<String>,
+    /// SMTP server for alerts (default: the configuration's, else .eml files in OUT/alerts).
+    #[arg(long)]
+    pub smtp_url: Option<String>,
+    /// Second alert folder, used when OUT/outbox cannot be written (default: ~/.local/state/omobot/outbox).
+    #[arg(long)]
+    pub fallback_outbox: Option<PathBuf>,
 }
 
 #[cfg(test)]

@@ -10,7 +10,7 @@ use indicatif::ProgressBar;
 use omobot_core::{LaserScan, ViewpointConfig, VirtualPitch};
 use omobot_vision::{
     AimSearch, BackendChoice, ClassifierKind, DecodeParams, DetectConfig, FallClassifier, FallDetector, FallRules, FrameDetection,
-    HumanView, Pov, Prefetch, RotationFallback, SearchKind, Verdict, ViewCriterion, ViewPolicy, ViewSearch, annotate, load_fall_mlp,
+    HumanView, Pov, Prefetch, RotationFallback, SearchKind, Verdict, ViewCriterion, ViewPolicy, ViewSearch, annotate, load_framed_mlp,
     save_png,
 };
 use serde::Serialize;
@@ -84,6 +84,10 @@ pub struct DetectArgs {
     /// the value stored with an MLP).
     #[arg(long)]
     verdict_score: Option<f32>,
+    /// Minimum person score for a fall verdict on a person the frame's edge cuts (MLP kinds;
+    /// default: the value stored with the MLP, else its whole-person score; never below it).
+    #[arg(long)]
+    cut_verdict_score: Option<f32>,
     /// Also search the frame turned by ±90° when no person scores this much upright.
     #[arg(long, value_name = "SCORE", default_value_t = 0.5)]
     rotate_below: f32,
@@ -175,7 +179,7 @@ pub fn run(args: DetectArgs) -> anyhow::Result<ExitCode> {
         decode: DecodeParams { score_threshold: args.score, iou_threshold: args.iou, ..Default::default() },
         ..Default::default()
     });
-    for t in [args.verdict_score, args.keypoint_score].into_iter().flatten() {
+    for t in [args.verdict_score, args.cut_verdict_score, args.keypoint_score].into_iter().flatten() {
         anyhow::ensure!((0.0..=1.0).contains(&t), "score thresholds must be in [0, 1], got {t}");
     }
     let classifier: Box<dyn FallClassifier + Send + Sync> = match args.classifier {
@@ -187,10 +191,12 @@ pub fn run(args: DetectArgs) -> anyhow::Result<ExitCode> {
             })
         }
         kind => {
-            let mut mlp = load_fall_mlp(kind, args.mlp.as_deref())?;
+            let mut framed = load_framed_mlp(kind, args.mlp.as_deref())?;
+            let mlp = &mut framed.mlp;
             mlp.keypoint_score_threshold = args.keypoint_score.unwrap_or(mlp.keypoint_score_threshold);
             mlp.verdict_score_threshold = args.verdict_score.unwrap_or(mlp.verdict_score_threshold);
-            Box::new(mlp)
+            framed.cut_verdict_score_threshold = args.cut_verdict_score.unwrap_or(framed.cut_verdict_score_threshold);
+            Box::new(framed)
         }
     };
     let camera = args.camera.as_deref().map(load_camera).transpose()?;

@@ -6,6 +6,8 @@ mod bench;
 mod cli_args;
 mod data_path;
 mod detect;
+#[cfg(feature = "opencv")]
+mod dock_trials;
 mod eval_falls;
 mod fit_motors;
 mod input_files;
@@ -66,6 +68,9 @@ enum Command {
     /// Send a test alert or retry the outbox.
     #[command(subcommand)]
     Alert(alert_cmd::AlertCommand),
+    /// Seeded ArUco docking approaches in the simulator through the real detector (issue #14).
+    #[cfg(feature = "opencv")]
+    DockTrials(dock_trials::DockTrialsArgs),
     /// Watch a camera, video file, stream or image folder for falls (tracked, confirmed over time, alerted).
     Watch(watch::WatchArgs),
     /// omobot as a ROS 1 node: the fall detector on ROS topics, or the simulator as a ROS robot.
@@ -93,6 +98,8 @@ fn main() -> std::process::ExitCode {
         Command::LowView(args) => low_view::run(args),
         Command::Reach(args) => reach::run(args),
         Command::Alert(cmd) => alert_cmd::run(cmd),
+        #[cfg(feature = "opencv")]
+        Command::DockTrials(args) => dock_trials::run(args),
         Command::Watch(args) => watch::run(args),
         #[cfg(feature = "ros1")]
         Command::Ros(cmd) => ros::run(cmd),

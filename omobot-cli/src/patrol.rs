@@ -12,8 +12,9 @@ use omobot_patrol::{DetectorOptions, Landmarks, Patrol, PatrolRunner, RobotBacke
 use omobot_vision::{BackendChoice, ClassifierKind, Pov};
 use plotters::prelude::*;
 
+use crate::cli_args::AlertArgs;
 use crate::plot::{finish, init_fonts, plot_err, write_png};
-use crate::round_print::{print_deliveries, print_round};
+use crate::round_print::{print_deliveries, print_round, print_shutdown};
 use crate::sim_world::SimWorldArgs;
 
 #[derive(Args)]
@@ -53,18 +54,28 @@ pub struct PatrolArgs {
     /// Inference backend.
     #[arg(long, default_value = "auto")]
     backend: BackendChoice,
-    /// Responder address for alerts (repeat for several).
-    #[arg(long = "alert-to")]
-    alert_to: Vec<String>,
-    /// SMTP server for alerts (default: .eml files in OUT/alerts).
+    #[command(flatten)]
+    alerts: AlertArgs,
+    /// Finish docking with the ArUco final approach on the dock's marker (the simulator draws the
+    /// marker into its camera frames; the real detector and controller dock the robot).
+    #[cfg(feature = "opencv")]
     #[arg(long)]
-    smtp_url: Option<String>,
-    /// Second alert folder, used when OUT/outbox cannot be written (default: ~/.local/state/omobot/outbox).
-    #[arg(long)]
-    fallback_outbox: Option<PathBuf>,
+    dock_marker: bool,
     /// Output folder.
     #[arg(long, default_value = "out/patrol")]
     out: PathBuf,
+}
+
+/// The final approach `--dock-marker` asks for.
+#[cfg(feature = "opencv")]
+fn dock_approach(args: &PatrolArgs) -> Option<omobot_patrol::DockApproachFactory> {
+    args.dock_marker.then(|| omobot_dock::marker_dock_factory(omobot_dock::MarkerApproachConfig::default(), Default::default()))
+}
+
+/// Without OpenCV there is no final approach: the patrol docks by driving to the dock pose.
+#[cfg(not(feature = "opencv"))]
+fn dock_approach(_: &PatrolArgs) -> Option<omobot_patrol::DockApproachFactory> {
+    None
 }
 
 pub fn run(args: PatrolArgs) -> anyhow::Result<ExitCode> {
@@ -82,9 +93,10 @@ pub fn run(args: PatrolArgs) -> anyhow::Result<ExitCode> {
         detector: Some(detector),
         seed: args.seed,
         start_soc: args.start_soc,
-        alert_to: args.alert_to.clone(),
-        smtp_url: args.smtp_url.clone(),
-        fallback_outbox: args.fallback_outbox.clone(),
+        alert_to: args.alerts.alert_to.clone(),
+        smtp_url: args.alerts.smtp_url.clone(),
+        fallback_outbox: args.alerts.fallback_outbox.clone(),
+        dock_approach: dock_approach(&args),
         ..RunnerOptions::new(world, images, &args.out)
     };
     let mut runner = PatrolRunner::new(&config, options)?;
@@ -96,13 +108,7 @@ pub fn run(args: PatrolArgs) -> anyhow::Result<ExitCode> {
     runner.wait_for_alerts(Duration::from_secs(30));
     print_deliveries(&runner.deliveries());
     let left = runner.finish(Duration::from_secs(5));
-    print_deliveries(&left.events);
-    for (dir, id) in &left.kept {
-        eprintln!("alert {id} kept in {} (sent by the next run or `omobot alert flush`)", dir.display());
-    }
-    for alert in &left.unsaved {
-        eprintln!("LOST: alert {} ({}) could be neither delivered nor written to any folder", alert.id, alert.kind.headline());
-    }
+    print_shutdown(&left);
     println!(
         "{} round(s) in {:.0} s simulated, {:.1} s wall; {} collision(s); wrote {}/round-*.json and {}",
         run.completed,

@@ -1,7 +1,7 @@
 //! Printing what a patrol round raised and what the courier did with it: shared by `omobot
-//! patrol` and the `omobot-robot` service binary.
+//! patrol`, `omobot ros` and the `omobot-robot` service binary.
 
-use omobot_alert::{Alert, CourierEvent, Raised};
+use omobot_alert::{Alert, CourierEvent, Raised, ShutdownReport};
 use omobot_patrol::RoundSummary;
 
 /// A finished round: its outcome, times, distance, frames and log; the round's events when
@@ -48,5 +48,20 @@ pub fn print_deliveries(events: &[CourierEvent]) {
             CourierEvent::Failed { id, why, .. } => eprintln!("  alert {id} not delivered yet: {why} (kept, retried)"),
             CourierEvent::Unreadable { path } => eprintln!("  unreadable outbox file {} (left in place)", path.display()),
         }
+    }
+}
+
+/// What stopping the courier left: its last deliveries, then each alert kept in a folder for
+/// the next run, being sent at the stop, or (loudly) saved nowhere.
+pub fn print_shutdown(left: &ShutdownReport) {
+    print_deliveries(&left.events);
+    for (dir, id) in &left.kept {
+        println!("alert {id} kept in {} (sent by the next run or `omobot alert flush`)", dir.display());
+    }
+    for id in &left.in_flight {
+        println!("alert {id} was being sent at the stop (kept in the outbox)");
+    }
+    for alert in &left.unsaved {
+        eprintln!("LOST: alert {} ({}) could be neither delivered nor written to any folder", alert.id, alert.kind.headline());
     }
 }

@@ -10,7 +10,7 @@ use anyhow::Context;
 use clap::Args;
 use omobot_eval::Dataset;
 use omobot_eval::{FallTrainingPlan, TrainConfig, train_fall_mlp, worker_count};
-use omobot_vision::{MlpInputs, Pov, ViewPolicy, locate_model};
+use omobot_vision::{FramedMlp, MlpInputs, Pov, ViewPolicy, locate_model};
 
 use crate::cli_args::{DatasetArgs, PoseArgs, dedup};
 use crate::progress::BarProgress;
@@ -58,17 +58,37 @@ pub struct TrainMlpArgs {
     /// Copies of each training person with keypoints dropped at random.
     #[arg(long, default_value_t = 2)]
     dropout_copies: usize,
+    /// Copies of each training person turned in the image plane (a camera's roll).
+    #[arg(long, default_value_t = 0)]
+    rotation_copies: usize,
+    /// Largest turn of those copies, degrees.
+    #[arg(long, default_value_t = 28.6)]
+    max_rotation_deg: f64,
+    /// Copies of each training person re-viewed from a random other camera (height, distance,
+    /// pitch; a fallen person's heading on the floor): lying bodies along a downward camera's line
+    /// of sight.
+    #[arg(long, default_value_t = 0)]
+    camera_copies: usize,
     /// Minimum person score for a verdict, stored with the model.
     #[arg(long, default_value_t = 0.5)]
     verdict_score: f32,
+    /// Minimum person score for a verdict on a person the frame's edge cuts, stored with the
+    /// model (default: none stored, the same as --verdict-score).
+    #[arg(long)]
+    cut_verdict_score: Option<f32>,
     /// Minimum person score for a detection to become a training pair.
     #[arg(long, default_value_t = 0.3)]
     pair_score: f32,
 }
 
 pub fn run(args: TrainMlpArgs) -> anyhow::Result<ExitCode> {
-    for t in [args.verdict_score, args.pair_score] {
-        anyhow::ensure!((0.0..=1.0).contains(&t), "--verdict-score and --pair-score must be in [0, 1], got {t}");
+    anyhow::ensure!(
+        args.max_rotation_deg.is_finite() && (0.0..=180.0).contains(&args.max_rotation_deg),
+        "--max-rotation-deg must be in [0, 180], got {}",
+        args.max_rotation_deg
+    );
+    for t in [args.verdict_score, args.pair_score].into_iter().chain(args.cut_verdict_score) {
+        anyhow::ensure!((0.0..=1.0).contains(&t), "--verdict-score, --cut-verdict-score and --pair-score must be in [0, 1], got {t}");
     }
     let dataset = args.data.open()?;
     let extra: Vec<Dataset> = args.extra.iter().map(|p| args.data.open_at(p, None)).collect::<anyhow::Result<_>>()?;
@@ -90,6 +110,9 @@ pub fn run(args: TrainMlpArgs) -> anyhow::Result<ExitCode> {
             patience: args.patience,
             weight_decay: args.weight_decay,
             dropout_copies: args.dropout_copies,
+            rotation_copies: args.rotation_copies,
+            max_rotation_rad: args.max_rotation_deg.to_radians(),
+            camera_copies: args.camera_copies,
             inputs: args.inputs,
             verdict_score_threshold: args.verdict_score,
             ..TrainConfig::default()
@@ -130,7 +153,10 @@ pub fn run(args: TrainMlpArgs) -> anyhow::Result<ExitCode> {
     if let Some(dir) = args.out.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     }
-    t.mlp.save(&args.out)?;
+    match args.cut_verdict_score {
+        Some(cut) => FramedMlp { mlp: t.mlp, cut_verdict_score_threshold: cut }.save(&args.out)?,
+        None => t.mlp.save(&args.out)?,
+    }
     println!("wrote {}", args.out.display());
     Ok(ExitCode::SUCCESS)
 }

@@ -187,6 +187,33 @@ impl Person {
         self.keypoints[index as usize]
     }
 
+    /// Whether the frame's edge cuts the person: its box lies within a margin of any border of a
+    /// `width_px` × `height_px` frame (the frame the box is expressed in). The margin is 1 % of
+    /// the frame's width (left and right) or height (top and bottom), at least 2 px. A cut person
+    /// shows only part of the body, too little to judge the posture from with low confidence.
+    /// A box with a non-finite coordinate counts as cut.
+    ///
+    /// ```
+    /// use omobot_core::{BoxXyxy, Keypoint, Person};
+    /// let at = |x1: f32, x2: f32| Person {
+    ///     bbox: BoxXyxy { x1, y1: 100.0, x2, y2: 500.0 },
+    ///     score: 0.5,
+    ///     keypoints: [Keypoint::default(); 17],
+    /// };
+    /// assert!(!at(100.0, 300.0).is_cut_by_frame(810, 1080));
+    /// assert!(at(0.0, 68.0).is_cut_by_frame(810, 1080)); // touches the left edge
+    /// assert!(at(7.0, 68.0).is_cut_by_frame(810, 1080)); // within 1 % (8.1 px) of it
+    /// assert!(at(700.0, 805.0).is_cut_by_frame(810, 1080)); // the right edge
+    /// assert!(!at(700.0, 801.0).is_cut_by_frame(810, 1080));
+    /// ```
+    pub fn is_cut_by_frame(&self, width_px: u32, height_px: u32) -> bool {
+        let (w, h) = (width_px as f32, height_px as f32);
+        let (mx, my) = ((0.01 * w).max(2.0), (0.01 * h).max(2.0));
+        let b = self.bbox;
+        let inside = b.x1 > mx && b.y1 > my && b.x2 < w - mx && b.y2 < h - my;
+        !inside
+    }
+
     /// How alike two detected poses of one person are, in [0, 1]: the object keypoint similarity
     /// (COCO's sigmas, the scale the mean of the two boxes' areas) over the keypoints both
     /// detections are at least `min_keypoint_score` sure of; 0 when they share none.

@@ -128,11 +128,26 @@ pub fn evaluate(dataset: &Dataset, selection: &Selection, plan: &EvalPlan, progr
     let mut misses = Vec::new();
     for run in &runs {
         // The persons as the classifiers see them, mapped into the chosen view once per run.
-        let judged: Vec<Option<Vec<_>>> = run.results.iter().map(|r| r.as_ref().ok().map(|pose| pose.poses.judged_persons())).collect();
+        // With whether the frame's edge cuts each (a classifier may be stricter with those).
+        let judged: Vec<Option<(Vec<_>, Vec<bool>)>> = run
+            .results
+            .iter()
+            .map(|r| {
+                r.as_ref().ok().map(|pose| {
+                    let persons = pose.poses.judged_persons();
+                    let cut = pose.poses.cut_by_frame(&persons);
+                    (persons, cut)
+                })
+            })
+            .collect();
         for c in &plan.classifiers {
             let predicted: Vec<Option<bool>> = judged
                 .iter()
-                .map(|j| j.as_ref().map(|persons| persons.iter().any(|p| c.classifier.classify(p) == Verdict::Fallen)))
+                .map(|j| {
+                    j.as_ref().map(|(persons, cut)| {
+                        persons.iter().zip(cut).any(|(p, &c_cut)| c.classifier.classify_framed(p, c_cut) == Verdict::Fallen)
+                    })
+                })
                 .collect();
             variants.push(VariantResult::score(&run.model, &run.pov, &c.name, &truth, group_arg, &predicted));
             let found = samples.iter().zip(&run.results).zip(&predicted).filter_map(|((s, r), p)| match (r, p) {

@@ -1,7 +1,7 @@
 //! Pairs detected persons with labelled boxes (greedy by IoU, one-to-one), to label detections
 //! for classifier training.
 
-use omobot_core::{BoxXyxy, Person};
+use omobot_core::{BoxXyxy, Person, greedy_matches};
 
 /// One detected person matched to a labelled box.
 #[derive(Debug, Clone, PartialEq)]
@@ -38,17 +38,10 @@ pub fn match_persons_to_boxes(persons: &[Person], boxes: &[BoxXyxy], min_iou: f3
             }
         }
     }
-    pairs.sort_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)).then(a.2.cmp(&b.2)));
-    let mut used_p = vec![false; persons.len()];
-    let mut used_b = vec![false; boxes.len()];
-    let mut out = Vec::new();
-    for (iou, i, j) in pairs {
-        if !used_p[i] && !used_b[j] {
-            used_p[i] = true;
-            used_b[j] = true;
-            out.push(MatchedPerson { person: persons[i].clone(), person_index: i, box_index: j, iou });
-        }
-    }
+    let mut out: Vec<MatchedPerson> = greedy_matches(pairs)
+        .into_iter()
+        .map(|(i, j)| MatchedPerson { person: persons[i].clone(), person_index: i, box_index: j, iou: persons[i].bbox.iou(&boxes[j]) })
+        .collect();
     out.sort_by_key(|m| m.box_index);
     out
 }

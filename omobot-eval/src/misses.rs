@@ -103,7 +103,11 @@ pub fn miss_reason(
             return MissReason::FallenPersonNotDetected;
         }
     }
-    if persons.iter().all(|p| classifier.classify(p) == Verdict::NotJudged) { MissReason::BelowScore } else { MissReason::JudgedUpright }
+    if persons.iter().all(|p| classifier.classify_framed(p, p.is_cut_by_frame(width, height)) == Verdict::NotJudged) {
+        MissReason::BelowScore
+    } else {
+        MissReason::JudgedUpright
+    }
 }
 
 #[cfg(test)]

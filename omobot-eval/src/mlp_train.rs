@@ -1,9 +1,12 @@
 //! Training of the fall MLP ([`omobot_vision::FallMlp`], two hidden layers of 20 as in the paper,
-//! on either input set of [`MlpInputs`]): full-batch Adam on the softmax cross-entropy with an L2
+//! on any input set of [`MlpInputs`]): full-batch Adam on the softmax cross-entropy with an L2
 //! penalty, He-initialised from a seed, with early stopping on the validation loss (the weights of
 //! the best validation epoch are kept). Augmentation works on the detected persons before their
-//! features are taken: a left↔right mirror and copies with keypoints dropped. The numerics are
+//! features are taken: a left↔right mirror, copies with keypoints dropped, turned in the image
+//! plane and re-viewed from other cameras (`augment`). The numerics are
 //! `ndarray` matrix products; the whole run is deterministic for a seed.
+
+mod augment;
 
 use ndarray::{Array1, Array2, Axis};
 use omobot_core::Person;
@@ -32,6 +35,9 @@ pub struct TrainingExample {
     pub person: Person,
     /// The person has fallen.
     pub fallen: bool,
+    /// Width and height of the image the person was seen in, pixels (needed to re-view it from
+    /// another camera; `None`: never re-viewed).
+    pub image_size_px: Option<(u32, u32)>,
 }
 
 /// Hyper-parameters.
@@ -53,6 +59,16 @@ pub struct TrainConfig {
     pub dropout_copies: usize,
     /// Chance that a keypoint is dropped (its score set to 0) in those copies.
     pub dropout_probability: f64,
+    /// Extra copies of each training example (and its mirror) turned about the box centre by a
+    /// uniform angle within ±`max_rotation_rad` (a camera's roll).
+    pub rotation_copies: usize,
+    /// Largest turn of those copies, radians.
+    pub max_rotation_rad: f64,
+    /// Extra copies of each training example (and its mirror) seen from a random other camera:
+    /// height, distance, pitch and the person's heading on the floor (the re-view of `mlp_train/augment.rs`).
+    pub camera_copies: usize,
+    /// Horizontal field of view assumed for the photos when re-viewing, radians.
+    pub camera_hfov_rad: f64,
     /// What the network reads.
     pub inputs: MlpInputs,
     /// Keypoint score threshold stored with the model (the rules classifier's, 0.5).
@@ -72,6 +88,10 @@ impl Default for TrainConfig {
             mirror: true,
             dropout_copies: 2,
             dropout_probability: 0.15,
+            rotation_copies: 0,
+            max_rotation_rad: 0.5,
+            camera_copies: 0,
+            camera_hfov_rad: 1.0352,
             inputs: MlpInputs::BoxKeypoints,
             keypoint_score_threshold: 0.5,
             verdict_score_threshold: 0.5,
@@ -247,7 +267,7 @@ pub fn mirrored(person: &Person) -> Person {
 fn augmented(train: &[TrainingExample], config: &TrainConfig) -> Vec<TrainingExample> {
     let mut base: Vec<TrainingExample> = train.to_vec();
     if config.mirror {
-        base.extend(train.iter().map(|e| TrainingExample { person: mirrored(&e.person), fallen: e.fallen }));
+        base.extend(train.iter().map(|e| TrainingExample { person: mirrored(&e.person), ..e.clone() }));
     }
     let mut rng = ChaCha8Rng::seed_from_u64(config.seed ^ 0x5eed_d809);
     let mut out = base.clone();
@@ -259,7 +279,24 @@ fn augmented(train: &[TrainingExample], config: &TrainConfig) -> Vec<TrainingExa
                     k.score = 0.0;
                 }
             }
-            out.push(TrainingExample { person, fallen: e.fallen });
+            out.push(TrainingExample { person, ..e.clone() });
+        }
+    }
+    // Own stream: models trained without these copies stay as they were.
+    let mut rng = ChaCha8Rng::seed_from_u64(config.seed ^ 0x0a11_9e0d);
+    let max_turn = config.max_rotation_rad.abs();
+    for e in &base {
+        for _ in 0..config.rotation_copies {
+            let angle = if max_turn > 0.0 { rng.random_range(-max_turn..=max_turn) } else { 0.0 };
+            out.push(TrainingExample { person: augment::rotated(&e.person, angle), ..e.clone() });
+        }
+    }
+    for e in &base {
+        let Some(size) = e.image_size_px else { continue };
+        for _ in 0..config.camera_copies {
+            if let Some(person) = augment::reviewed(&e.person, size, e.fallen, config.camera_hfov_rad, &mut rng) {
+                out.push(TrainingExample { person, ..e.clone() });
+            }
         }
     }
     out
@@ -366,7 +403,11 @@ mod tests {
             let mut n = || rand_distr::Distribution::sample(&noise, rng);
             *k = Keypoint { x: (x + n()) as f32, y: (y + n()) as f32, score: 0.9 };
         }
-        TrainingExample { person: Person { bbox: BoxXyxy { x1: 0.0, y1: 0.0, x2: 100.0, y2: 100.0 }, score: 0.9, keypoints: kp }, fallen }
+        TrainingExample {
+            person: Person { bbox: BoxXyxy { x1: 0.0, y1: 0.0, x2: 100.0, y2: 100.0 }, score: 0.9, keypoints: kp },
+            fallen,
+            image_size_px: Some((200, 200)),
+        }
     }
 
     fn set(seed: u64, n: usize) -> Vec<TrainingExample> {
@@ -376,7 +417,7 @@ mod tests {
 
     #[test]
     fn learns_a_separable_problem_deterministically() {
-        for inputs in [MlpInputs::BoxKeypoints, MlpInputs::Posture] {
+        for inputs in [MlpInputs::BoxKeypoints, MlpInputs::Posture, MlpInputs::PostureLimbs] {
             let cfg = TrainConfig { max_epochs: 300, patience: 50, inputs, ..Default::default() };
             let (mlp, report) = train_mlp(&set(1, 200), &set(2, 60), &cfg).unwrap();
             assert!(mlp.validate().is_ok());
@@ -406,6 +447,26 @@ mod tests {
             net.w[layer][[r, c]] += h;
             let numeric = (up - down) / (2.0 * h);
             assert!((numeric - gw[layer][[r, c]]).abs() < 1e-6, "layer {layer}: {numeric} vs {}", gw[layer][[r, c]]);
+        }
+    }
+
+    #[test]
+    fn geometric_copies_are_added_and_seeded() {
+        let cfg = TrainConfig { mirror: true, dropout_copies: 1, rotation_copies: 2, camera_copies: 3, ..Default::default() };
+        let train = set(5, 10);
+        let out = augmented(&train, &cfg);
+        // 20 with mirrors, 20 dropout copies, 40 turned, up to 60 re-viewed.
+        assert!(out.len() > 80 + 40 && out.len() <= 140, "{} copies", out.len());
+        assert_eq!(out, augmented(&train, &cfg));
+        // Without the new copies nothing changes (same stream for the dropout copies).
+        let plain = TrainConfig { rotation_copies: 0, camera_copies: 0, ..cfg };
+        assert_eq!(&out[..40], &augmented(&train, &plain)[..]);
+        // No image size: no re-views.
+        let unsized_: Vec<_> = train.iter().map(|e| TrainingExample { image_size_px: None, ..e.clone() }).collect();
+        assert_eq!(augmented(&unsized_, &cfg).len(), 80);
+        // Labels travel with their copies: the turned block holds two copies of each base example in order.
+        for (i, e) in out[40..80].iter().enumerate() {
+            assert_eq!(e.fallen, out[i / 2].fallen);
         }
     }
 

@@ -188,7 +188,14 @@ pub fn train_fall_mlp(
                 for m in match_persons_to_boxes(&frame, &px, plan.min_iou) {
                     // A lying person in a "not fallen" image (on a bed or sofa) is a hard negative.
                     let fallen = set.classes.is_fall(boxes[m.box_index].class_id) && sample.fallen;
-                    pairs.push(Pair { example: TrainingExample { person: seen[keep[m.person_index]].clone(), fallen }, part });
+                    pairs.push(Pair {
+                        example: TrainingExample {
+                            person: seen[keep[m.person_index]].clone(),
+                            fallen,
+                            image_size_px: Some((pose.width, pose.height)),
+                        },
+                        part,
+                    });
                 }
                 if view == ViewPolicy::Robot && part == Part::Val {
                     robot_val[d].push((sample.fallen, seen));
@@ -232,7 +239,9 @@ pub fn train_fall_mlp(
                    "note": "trained on the train groups, early-stopped on the validation groups; the test groups were not used" },
         "inputs": config.inputs.name(),
         "extra_datasets": extra_use,
-        "augmentation": { "mirror": config.mirror, "dropout_copies": config.dropout_copies, "dropout_probability": config.dropout_probability },
+        "augmentation": { "mirror": config.mirror, "dropout_copies": config.dropout_copies, "dropout_probability": config.dropout_probability,
+                          "rotation_copies": config.rotation_copies, "max_rotation_rad": config.max_rotation_rad,
+                          "camera_copies": config.camera_copies, "camera_hfov_rad": config.camera_hfov_rad },
         "optimiser": { "kind": "full-batch Adam", "learning_rate": config.learning_rate, "weight_decay": config.weight_decay,
                        "max_epochs": config.max_epochs, "patience": config.patience, "seed": config.seed },
         "pairs": { "train": train_n.pairs, "train_fallen": train_n.fallen, "val": val_n.pairs, "val_fallen": val_n.fallen },

@@ -175,9 +175,8 @@ pub struct VersusReport {
 }
 
 /// The median of timed runs (the upper one of an even count; zero when there are none).
-pub fn median_duration(mut runs: Vec<Duration>) -> Duration {
-    runs.sort();
-    runs.get(runs.len() / 2).copied().unwrap_or_default()
+pub fn median_duration(runs: Vec<Duration>) -> Duration {
+    upper_median(runs, Ord::cmp).unwrap_or_default()
 }
 
 fn median_ms(runs: Vec<Duration>) -> f64 {
@@ -186,9 +185,14 @@ fn median_ms(runs: Vec<Duration>) -> f64 {
 
 /// The median of the finite `values` (0 when none).
 fn median(values: impl IntoIterator<Item = f64>) -> f64 {
-    let mut v: Vec<f64> = values.into_iter().filter(|x| x.is_finite()).collect();
-    v.sort_by(f64::total_cmp);
-    v.get(v.len() / 2).copied().unwrap_or(0.0)
+    upper_median(values.into_iter().filter(|x| x.is_finite()).collect(), f64::total_cmp).unwrap_or(0.0)
+}
+
+/// The middle value in `order` (the upper one of an even count; `None` when empty): the one
+/// median of this module, for durations and ratios alike.
+fn upper_median<T: Copy>(mut values: Vec<T>, order: impl FnMut(&T, &T) -> std::cmp::Ordering) -> Option<T> {
+    values.sort_by(order);
+    values.get(values.len() / 2).copied()
 }
 
 impl VersusReport {

@@ -56,6 +56,7 @@ fn image_views(
     sample: &Sample,
 ) -> Result<ImageViews, VisionError> {
     let image = load_rgb(&sample.path)?;
+    let (width_px, height_px) = image.dimensions();
     let views = detector.views_for(&image, None)?;
     if views.is_empty() {
         return Err(VisionError::InvalidParameter("the view study needs the human view policy".into()));
@@ -68,7 +69,12 @@ fn image_views(
         .iter()
         .zip(&views)
         .map(|(persons, view)| {
-            let fallen = persons.iter().any(|p| classifier.classify(&person_in_view(p, &view.homography)) == Verdict::Fallen);
+            let fallen = persons.iter().any(|p| {
+                // Judged as the detector judges: in the view's pixels, stricter with a person cut by the frame.
+                let seen = person_in_view(p, &view.homography);
+                let cut = p.is_cut_by_frame(width_px, height_px) || seen.is_cut_by_frame(width_px, height_px);
+                classifier.classify_framed(&seen, cut) == Verdict::Fallen
+            });
             fallen == sample.fallen
         })
         .collect();

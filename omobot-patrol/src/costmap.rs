@@ -153,6 +153,7 @@ impl Costmap {
         let trig: Vec<(f64, f64)> = yaws_rad.iter().map(|y| y.sin_cos()).collect();
         let mut free = vec![0u32; c.width * c.height];
         let mut clear = vec![0u32; c.width * c.height];
+        let mut near = Vec::new();
         for j in 0..c.height {
             for i in 0..c.width {
                 let k = j * c.width + i;
@@ -165,7 +166,8 @@ impl Costmap {
                     continue;
                 }
                 let (x, y) = c.centre(i, j);
-                let near = c.obstacles_near(x, y, circ + clearance_m);
+                near.clear();
+                near.extend(c.obstacles_near(x, y, circ + clearance_m));
                 for (bit, &(s, co)) in trig.iter().enumerate() {
                     let nearest = near
                         .iter()
@@ -272,27 +274,19 @@ impl Costmap {
         (self.distance_at_cell(i, j), (x_m - cx).hypot(y_m - cy))
     }
 
-    /// Centres of the obstacle cells (distance 0) within `radius_m` of a point, map frame.
-    pub fn obstacles_near(&self, x_m: f64, y_m: f64, radius_m: f64) -> Vec<(f64, f64)> {
+    /// Centres of the obstacle cells (distance 0) within `radius_m` of a point, map frame (lazily,
+    /// row by row: collision checks stop at the first hit without allocating).
+    pub fn obstacles_near(&self, x_m: f64, y_m: f64, radius_m: f64) -> impl Iterator<Item = (f64, f64)> + '_ {
         let res = self.resolution_m;
         let lo = |v: f64, o: f64| ((v - radius_m - o) / res).floor().max(0.0) as usize;
-        let hi = |v: f64, o: f64, n: usize| (((v + radius_m - o) / res).floor().max(-1.0) as i64).min(n as i64 - 1);
+        let hi = |v: f64, o: f64, n: usize| (((v + radius_m - o) / res).floor().max(-1.0) as i64 + 1).min(n as i64).max(0) as usize;
         let (i0, j0) = (lo(x_m, self.origin_m.0), lo(y_m, self.origin_m.1));
         let (i1, j1) = (hi(x_m, self.origin_m.0, self.width), hi(y_m, self.origin_m.1, self.height));
-        let mut out = Vec::new();
-        for j in j0 as i64..=j1 {
-            for i in i0 as i64..=i1 {
-                let (i, j) = (i as usize, j as usize);
-                if self.distance_m[j * self.width + i] > 0.0 {
-                    continue;
-                }
-                let (cx, cy) = self.centre(i, j);
-                if (cx - x_m).hypot(cy - y_m) <= radius_m {
-                    out.push((cx, cy));
-                }
-            }
-        }
-        out
+        (j0..j1)
+            .flat_map(move |j| (i0..i1).map(move |i| (i, j)))
+            .filter(|&(i, j)| self.distance_m[j * self.width + i] <= 0.0)
+            .map(|(i, j)| self.centre(i, j))
+            .filter(move |&(cx, cy)| (cx - x_m).hypot(cy - y_m) <= radius_m)
     }
 
     /// Distance to the nearest obstacle at a cell (0 outside the grid).

@@ -207,7 +207,7 @@ impl Footprint {
             return true;
         }
         let (s, c) = yaw_rad.sin_cos();
-        field.obstacles_near(x_m, y_m, self.circumscribed_m + margin_m).into_iter().any(|(ox, oy)| {
+        field.obstacles_near(x_m, y_m, self.circumscribed_m + margin_m).any(|(ox, oy)| {
             let (dx, dy) = (ox - x_m, oy - y_m);
             self.signed_distance_m((c * dx + s * dy, -s * dx + c * dy)) < margin_m
         })
@@ -220,7 +220,6 @@ impl Footprint {
         d - off >= self.circumscribed_m + margin_m
             || field
                 .obstacles_near(x_m, y_m, self.circumscribed_m + margin_m)
-                .iter()
                 .all(|o| (o.0 - x_m).hypot(o.1 - y_m) >= self.circumscribed_m + margin_m)
     }
 }

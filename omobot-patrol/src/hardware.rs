@@ -1,21 +1,25 @@
 //! The robot's boards behind [`RobotBackend`]: the motor board (ASCII PWM lines), the encoder
 //! board (ASCII wheel-speed/voltage lines) and the LD19 LiDAR (binary packets), on the serial
 //! ports and baud rates of `omobot.yaml`, through the codecs of `omobot-drive`. Camera frames
-//! are read from a folder a capture process writes into (the newest JPEG or PNG), so any camera
-//! stack can feed the mission.
+//! come from a pluggable [`CameraSource`]: by default the folder a capture process writes into
+//! (the newest JPEG or PNG, [`FolderCamera`], so any camera stack can feed the mission), or any
+//! other source given with [`HardwareBackend::with_camera`] or put into its [`CameraSlot`]
+//! (`omobot-stream`'s OpenCV capture of a V4L2 device, a video file or an RTSP stream).
 //!
 //! LD19 angles are clockwise from the sensor's front; they are turned into counter-clockwise
 //! robot-frame angles, and each full turn becomes one [`LaserScan`] of `beams` bins.
 
 use std::io::{Read, Write};
 use std::path::PathBuf;
-use std::time::{Duration, Instant, SystemTime};
+use std::time::{Duration, Instant};
 
 use omobot_core::LaserScan;
 use omobot_drive::protocol::{encoder::EncoderDecoder, ld19::Ld19Decoder, motor};
-use omobot_drive::{BodyTwist, MecanumGeometry, PwmCommand, SysIdController, WheelController, WheelMotorModels};
+use omobot_drive::{BodyTwist, MecanumGeometry, PwmCommand, RobotConfig, SysIdController, WheelController, WheelMotorModels};
 
 use crate::backend::{BackendError, Frame, RobotBackend};
+use crate::camera::{CameraSlot, CameraSource, FolderCamera};
+use crate::runner::{HardwareSection, RunnerError};
 
 /// Ports and conversion factors.
 #[derive(Debug, Clone, PartialEq)]
@@ -26,7 +30,8 @@ pub struct HardwareConfig {
     pub encoder_port: (String, u32),
     /// LD19 port and baud rate (230400).
     pub lidar_port: (String, u32),
-    /// Folder the camera frames appear in.
+    /// Folder the camera frames appear in (the default camera, a [`FolderCamera`]; see
+    /// [`HardwareBackend::with_camera`] for other sources).
     pub camera_dir: Option<PathBuf>,
     /// Volts per raw ADC count of the encoder board's voltage field.
     pub volts_per_count: f64,
@@ -36,6 +41,25 @@ pub struct HardwareConfig {
     pub motors: WheelMotorModels,
     /// Bins per LiDAR turn.
     pub beams: usize,
+}
+
+impl HardwareConfig {
+    /// The configuration of the robot `robot` (its `omobot.yaml`: ports, baud rates, geometry,
+    /// motor models) with the run configuration's `[hardware]` section's overrides (ports, the
+    /// LD19's port, default `/dev/ttyUSB0`, the camera folder, the required ADC scale).
+    pub fn for_robot(robot: &RobotConfig, section: &HardwareSection) -> Result<Self, RunnerError> {
+        let (r, h) = (robot, section);
+        Ok(Self {
+            motor_port: (h.motor_port.clone().unwrap_or(r.motor_serial_port.clone()), h.motor_baud.unwrap_or(r.motor_baud_rate)),
+            encoder_port: (h.encoder_port.clone().unwrap_or(r.encoder_serial_port.clone()), h.encoder_baud.unwrap_or(r.encoder_baud_rate)),
+            lidar_port: (h.lidar_port.clone().unwrap_or("/dev/ttyUSB0".into()), h.lidar_baud.unwrap_or(r.lidar_baud_rate)),
+            camera_dir: h.camera_dir.clone(),
+            volts_per_count: h.volts_per_count.ok_or(RunnerError::MissingVoltsPerCount)?,
+            geometry: r.geometry,
+            motors: r.motors.unwrap_or_else(WheelMotorModels::omobot_published),
+            beams: 450,
+        })
+    }
 }
 
 /// A byte stream the backend talks to (a serial port, or anything else that reads and writes).
@@ -57,9 +81,19 @@ pub struct HardwareBackend {
     last_angle: Option<f64>,
     scan: Option<LaserScan>,
     started: Instant,
-    last_frame: Option<SystemTime>,
+    camera: CameraSlot,
     /// Lines and packets that failed to decode (counted, skipped).
     pub decode_errors: usize,
+}
+
+impl std::fmt::Debug for HardwareBackend {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("HardwareBackend")
+            .field("config", &self.config)
+            .field("camera", &self.camera)
+            .field("decode_errors", &self.decode_errors)
+            .finish_non_exhaustive()
+    }
 }
 
 /// Everything a port has now (reads until it times out or would block).
@@ -85,15 +119,18 @@ fn open(port: &(String, u32)) -> Result<Box<dyn Port>, BackendError> {
 }
 
 impl HardwareBackend {
-    /// Opens the three serial ports.
+    /// Opens the three serial ports; the camera is the folder `camera_dir`, if set.
     pub fn open(config: HardwareConfig) -> Result<Self, BackendError> {
         let (m, e, l) = (open(&config.motor_port)?, open(&config.encoder_port)?, open(&config.lidar_port)?);
         Ok(Self::with_ports(config, m, e, l))
     }
 
-    /// Uses already opened streams (a test harness or another transport).
+    /// Uses already opened streams (a test harness or another transport); the camera is the
+    /// folder `camera_dir`, if set.
     pub fn with_ports(config: HardwareConfig, motor: Box<dyn Port>, encoder: Box<dyn Port>, lidar: Box<dyn Port>) -> Self {
+        let camera = CameraSlot::new(config.camera_dir.as_ref().map(|d| Box::new(FolderCamera::new(d)) as Box<dyn CameraSource>));
         Self {
+            camera,
             controller: SysIdController { models: config.motors, max_pwm: 255.0 },
             config,
             motor,
@@ -107,9 +144,20 @@ impl HardwareBackend {
             last_angle: None,
             scan: None,
             started: Instant::now(),
-            last_frame: None,
             decode_errors: 0,
         }
+    }
+
+    /// Reads camera frames from `source` instead of the configured folder.
+    pub fn with_camera(self, source: Box<dyn CameraSource>) -> Self {
+        self.camera.replace(Some(source));
+        self
+    }
+
+    /// The backend's camera (clones share it): replacing its source changes what
+    /// [`RobotBackend::capture`] reads from the next frame on.
+    pub fn camera_slot(&self) -> CameraSlot {
+        self.camera.clone()
     }
 
     fn pump(&mut self) -> Result<(), BackendError> {
@@ -194,21 +242,7 @@ impl RobotBackend for HardwareBackend {
     }
 
     fn capture(&mut self) -> Result<Option<Frame>, BackendError> {
-        let Some(dir) = &self.config.camera_dir else { return Ok(None) };
-        let newest = std::fs::read_dir(dir)
-            .map_err(|source| BackendError::Device { device: dir.display().to_string(), source })?
-            .filter_map(|e| e.ok())
-            .filter(|e| omobot_vision::is_image_file(&e.path()))
-            .filter_map(|e| e.metadata().ok().and_then(|m| m.modified().ok()).map(|t| (t, e.path())))
-            .max_by_key(|(t, _)| *t);
-        match newest {
-            Some((t, path)) if self.last_frame.is_none_or(|l| t > l) => {
-                self.last_frame = Some(t);
-                let image = omobot_vision::load_rgb(&path).map_err(BackendError::Camera)?;
-                Ok(Some(Frame { image, source: Some(path) }))
-            }
-            _ => Ok(None),
-        }
+        self.camera.latest_frame()
     }
 
     fn on_dock(&self) -> bool {

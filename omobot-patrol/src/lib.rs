@@ -19,10 +19,12 @@
 mod alerts;
 mod backend;
 mod battery;
+mod camera;
 mod config;
 mod confirm;
 mod costmap;
 mod dock;
+mod dock_approach;
 mod follower;
 mod footprint;
 mod hardware;
@@ -55,8 +57,10 @@ mod world;
 pub use alerts::{AlertRaiser, alerts_for};
 pub use backend::{BackendError, Frame, RobotBackend};
 pub use battery::{Battery, BatteryConfig};
+pub use camera::{CameraSlot, CameraSource, FolderCamera};
 pub use config::{ConfirmConfig, ControlConfig, CostmapConfig, DockConfig, MissionConfig, MotionConfig, NavigatorConfig, SearchConfig};
 pub use costmap::{CLEARANCE_BAND_COST, Costmap, FOOTPRINT_YAW_STEP_RAD};
+pub use dock_approach::{ApproachEnd, ApproachError, ApproachOutcome, DockApproach, DockApproachFactory, DockPlant};
 pub use follower::{FollowCommand, FollowerConfig, PathFollower, turn_toward};
 pub use footprint::{Footprint, FootprintError, MAX_FOOTPRINT_VERTICES, OMOBOT_FOOTPRINT_SIDE_M};
 pub use hardware::{HardwareBackend, HardwareConfig, Port};
@@ -82,7 +86,7 @@ pub use service::{
     ServiceState, ServiceStatus, Trigger,
 };
 pub use sighting::{bearing_of_column, person_position};
-pub use sim::{Collision, SimBackend, SimConfig};
+pub use sim::{Collision, SceneCamera, SceneError, SimBackend, SimConfig};
 pub use sim_faults::{FaultCounts, FaultRates};
 pub use soak::{MAX_SOAK_ROUNDS, SoakConfig, SoakReport, run_soak};
 pub use world::{FALLEN_RADIUS_M, UPRIGHT_RADIUS_M, World};

@@ -11,7 +11,8 @@ use crate::backend::{BackendError, RobotBackend};
 use crate::config::MissionConfig;
 use crate::confirm::confirm;
 use crate::costmap::Costmap;
-use crate::dock::{dock_and_charge, return_to_dock};
+use crate::dock::{Docking, dock_and_charge, return_to_dock};
+use crate::dock_approach::DockApproach;
 use crate::landmarks::Landmarks;
 use crate::map::OccupancyGrid;
 use crate::navigator::{NavOutcome, Navigator};
@@ -73,6 +74,7 @@ pub struct Patrol<B: RobotBackend> {
     config: MissionConfig,
     rounds: usize,
     raiser: Option<Box<dyn AlertRaiser + Send>>,
+    dock_approach: Option<Box<dyn DockApproach>>,
 }
 
 impl<B: RobotBackend> Patrol<B> {
@@ -86,13 +88,22 @@ impl<B: RobotBackend> Patrol<B> {
         let robot = Robot::new(Controlled::new(backend), start, costmap, &config);
         let rig = CameraRig { calibration: config.camera.clone(), lidar_offset_m: config.safety.lidar_offset_m };
         let observer = Observer::new(None, config.frames_dir.clone(), rig);
-        Self { robot, navigator, observer, landmarks, config, rounds: 0, raiser: None }
+        Self { robot, navigator, observer, landmarks, config, rounds: 0, raiser: None, dock_approach: None }
     }
 
     /// Raises the fall alert through `raiser` the moment the views confirm a fall, before the robot
     /// drives back (without one, the fall alert is in the round's report, for [`crate::alerts_for`]).
     pub fn with_alert_raiser(mut self, raiser: impl AlertRaiser + Send + 'static) -> Self {
         self.raiser = Some(Box::new(raiser));
+        self
+    }
+
+    /// Finishes docking with `approach` (e.g. `omobot-dock`'s ArUco final approach): the navigator
+    /// stops at a standoff in front of the dock and the approach drives onto it; a give-up is in
+    /// the round's log and its report ([`RoundReport::stranded`]). Without one (and without a
+    /// dock, only a home) the robot docks by driving to the dock pose.
+    pub fn with_dock_approach(mut self, approach: Box<dyn DockApproach>) -> Self {
+        self.dock_approach = Some(approach);
         self
     }
 
@@ -278,11 +289,15 @@ impl<B: RobotBackend> Patrol<B> {
         }
         let dock = self.landmarks.dock.or(self.landmarks.home).map(|q| q.pose());
         robot.backend().set_phase(RoundPhase::Docking);
+        // The final approach needs the dock (its marker); a home is driven to.
+        let approach = self.dock_approach.as_deref_mut().filter(|_| self.landmarks.dock.is_some());
+        let mut docking =
+            Docking { approach, camera: self.config.camera.as_ref(), safety: &self.config.safety, dt_s: self.config.control.dt_s };
         let stranded = if aborted {
             log.event(robot.time_s(), format!("battery {:.2} V below {go_dock_below_v:.2} V: going to the dock", robot.voltage_v()));
-            dock_and_charge(robot, navigator, log, dock, &self.config.dock)?
+            dock_and_charge(robot, navigator, log, dock, &self.config.dock, &mut docking)?
         } else if let Some(home) = dock {
-            return_to_dock(robot, navigator, log, home)?
+            return_to_dock(robot, navigator, log, home, &mut docking)?
         } else {
             None
         };

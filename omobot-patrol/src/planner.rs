@@ -82,6 +82,12 @@ fn cell_of(c: &Costmap, x: f64, y: f64) -> Option<(usize, usize)> {
 /// The 8-connected moves of the search.
 const MOVES: [(i64, i64); 8] = [(-1, 0), (1, 0), (0, -1), (0, 1), (-1, -1), (-1, 1), (1, -1), (1, 1)];
 
+/// The heading of each of [`MOVES`] in the map frame (`atan2(dj, di)`), radians.
+const MOVE_YAWS_RAD: [f64; 8] = {
+    use std::f64::consts::{FRAC_PI_2, FRAC_PI_4, PI};
+    [PI, 0.0, -FRAC_PI_2, FRAC_PI_2, -3.0 * FRAC_PI_4, 3.0 * FRAC_PI_4, -FRAC_PI_4, FRAC_PI_4]
+};
+
 /// The neighbour of `(ci, cj)` one move away when the robot may step there: traversable, and a
 /// diagonal step does not cut the corner of an untraversable cell.
 fn step_to(c: &Costmap, ci: usize, cj: usize, di: i64, dj: i64) -> Option<(usize, usize)> {
@@ -238,7 +244,7 @@ pub fn plan(c: &Costmap, start: (f64, f64), goal: (f64, f64), config: &PlannerCo
             break;
         }
         let (ci, cj) = (cur % w, cur / w);
-        for (di, dj) in MOVES {
+        for ((di, dj), yaw_rad) in MOVES.into_iter().zip(MOVE_YAWS_RAD) {
             // No corner cutting through a lethal cell.
             let Some((ni, nj)) = step_to(c, ci, cj, di, dj) else { continue };
             let nidx = nj * w + ni;
@@ -247,7 +253,7 @@ pub fn plan(c: &Costmap, start: (f64, f64), goal: (f64, f64), config: &PlannerCo
             }
             let step = if di != 0 && dj != 0 { std::f64::consts::SQRT_2 } else { 1.0 } * c.resolution_m;
             // The follower faces along the step: a heading that does not fit costs like the band.
-            let heading_cost = if c.fits(ni, nj, (dj as f64).atan2(di as f64)) { 0.0 } else { CLEARANCE_BAND_COST };
+            let heading_cost = if c.fits(ni, nj, yaw_rad) { 0.0 } else { CLEARANCE_BAND_COST };
             let proximity = c.proximity_cost(ni, nj) + heading_cost;
             let cost = gc + step * (1.0 + config.proximity_weight * proximity);
             if cost < g_cost[nidx] {
@@ -349,6 +355,13 @@ pub fn path_length_m(path: &[(f64, f64)]) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn move_yaws_are_the_moves_headings() {
+        for ((di, dj), yaw_rad) in MOVES.into_iter().zip(MOVE_YAWS_RAD) {
+            approx::assert_abs_diff_eq!(yaw_rad, (dj as f64).atan2(di as f64), epsilon = 1e-12);
+        }
+    }
     use crate::map::{Cell, OccupancyGrid};
 
     fn two_rooms(door: bool) -> Costmap {

@@ -15,7 +15,7 @@ use omobot_alert::{
     default_sink_factory, error_chain,
 };
 use omobot_core::{CameraError, LaserScan, PinholeCamera};
-use omobot_drive::{BodyTwist, ConfigError, Pose2, RobotConfig, WheelMotorModels};
+use omobot_drive::{BodyTwist, ConfigError, Pose2, RobotConfig};
 use omobot_vision::{BackendChoice, ClassifierKind, FallDetector, Pov, ViewPolicy, VisionError};
 use serde::Deserialize;
 
@@ -166,7 +166,9 @@ pub struct HardwareSection {
     pub lidar_port: Option<String>,
     /// LD19 baud rate.
     pub lidar_baud: Option<u32>,
-    /// Folder a capture process writes camera frames into.
+    /// The camera: a folder a capture process writes frames into, or (with OpenCV) a device,
+    /// video file or stream URL. The key may also be spelled `camera`.
+    #[serde(alias = "camera")]
     pub camera_dir: Option<PathBuf>,
     /// Volts per raw ADC count of the encoder board's voltage field (required on hardware).
     pub volts_per_count: Option<f64>,
@@ -181,6 +183,46 @@ pub struct AlertSection {
     pub to: Vec<String>,
     /// SMTP server URL (default: `.eml` files in `OUT/alerts`).
     pub smtp_url: Option<String>,
+}
+
+impl AlertSection {
+    /// These recipients and server with a run's own in their place: `to` when it names anyone,
+    /// `smtp_url` when given (the command line over the configuration file).
+    pub fn overridden(&self, to: &[String], smtp_url: Option<&str>) -> Self {
+        Self {
+            to: if to.is_empty() { self.to.clone() } else { to.to_vec() },
+            smtp_url: smtp_url.map(str::to_string).or_else(|| self.smtp_url.clone()),
+        }
+    }
+
+    /// Starts a run's alerts, as `omobot patrol`, `omobot-robot` and the ROS mission node raise
+    /// them: the route to these recipients (`responder@localhost` when none) through the SMTP
+    /// server (none: `.eml` files in `OUT/alerts`), checked, and the [`Courier`] that keeps every
+    /// alert in `OUT/outbox` (when that cannot be written, in `fallback_outbox`, default
+    /// [`omobot_alert::default_fallback_dir`]) until it is delivered, sending through
+    /// `sink_factory` (default [`omobot_alert::sink_for`]). Shut the courier down
+    /// ([`Courier::shutdown`]) to learn what is kept.
+    pub fn start(
+        &self,
+        out_dir: &Path,
+        fallback_outbox: Option<&Path>,
+        sink_factory: Option<SinkFactory>,
+    ) -> Result<(Courier, SinkSpec), RunnerError> {
+        let mut to = self.to.clone();
+        if to.is_empty() {
+            to.push("responder@localhost".into());
+        }
+        let mut route = SinkSpec::eml(to, &out_dir.join("alerts"));
+        route.smtp_url = self.smtp_url.clone();
+        route.validate()?;
+        let mut courier_config = CourierConfig::new(&out_dir.join("outbox"));
+        if let Some(dir) = fallback_outbox {
+            courier_config.fallback_dir = Some(dir.to_path_buf());
+        }
+        courier_config.default_route = Some(route.clone());
+        let courier = Courier::start(courier_config, sink_factory.unwrap_or_else(default_sink_factory))?;
+        Ok((courier, route))
+    }
 }
 
 /// The TOML run configuration (`config/omobot.example.toml`); every key is optional.
@@ -339,6 +381,8 @@ pub struct RunnerOptions {
     pub sink_factory: Option<SinkFactory>,
     /// Faults the simulator injects (none by default; see [`crate::FaultRates`]).
     pub sim_faults: crate::FaultRates,
+    /// Finishes docking with this final approach (e.g. `omobot_dock::marker_dock_factory`; `None`: drive to the dock pose).
+    pub dock_approach: Option<crate::DockApproachFactory>,
     /// Output folder: `round-N.json`, `frames/`, `outbox/`, `alerts/`.
     pub out_dir: PathBuf,
 }
@@ -364,6 +408,7 @@ impl RunnerOptions {
             fallback_outbox: None,
             sink_factory: None,
             sim_faults: crate::FaultRates::NONE,
+            dock_approach: None,
             out_dir: out_dir.to_path_buf(),
         }
     }
@@ -515,63 +560,32 @@ impl PatrolRunner {
         mission.camera = camera.clone();
         let start = world.landmarks.dock.or(world.landmarks.home).map_or_else(|| Pose2::new(0.0, 0.0, 0.0), |q| q.pose());
         let detector = options.detector.as_ref().map(|d| d.build(camera.clone())).transpose().map_err(RunnerError::Detector)?;
-        let geometry = robot.as_ref().map_or_else(|| RobotConfig::default().geometry, |r| r.geometry);
-        let motors = robot.as_ref().and_then(|r| r.motors).unwrap_or_else(WheelMotorModels::omobot_published);
         let (map, landmarks) = (world.map.clone(), world.landmarks.clone());
         let backend = match config.backend {
             BackendKind::Sim => {
-                let mut sim = SimConfig::omobot(options.seed, start, options.start_soc)?;
+                let mut sim =
+                    SimConfig::for_robot(options.seed, start, options.start_soc, robot.as_ref(), camera.as_ref(), &mission.safety)?;
                 options.sim_faults.validate().map_err(RunnerError::InvalidOption)?;
                 sim.faults = options.sim_faults;
-                sim.geometry = geometry;
-                sim.motors = motors;
-                sim.body_radius_m = mission.safety.body_radius_m;
-                sim.footprint = mission.safety.footprint;
-                if let Some(c) = &camera {
-                    sim.camera = c.clone();
-                }
-                if let Some(r) = &robot {
-                    sim.lidar_range_m = r.lidar_range_m;
-                }
                 RunnerBackend::Sim(Box::new(SimBackend::new(world, options.images, sim)?))
             }
             BackendKind::Hardware => {
                 let r = robot.as_ref().ok_or(RunnerError::HardwareWithoutRobot)?;
-                let h = &config.hardware;
-                let hw = HardwareConfig {
-                    motor_port: (h.motor_port.clone().unwrap_or(r.motor_serial_port.clone()), h.motor_baud.unwrap_or(r.motor_baud_rate)),
-                    encoder_port: (
-                        h.encoder_port.clone().unwrap_or(r.encoder_serial_port.clone()),
-                        h.encoder_baud.unwrap_or(r.encoder_baud_rate),
-                    ),
-                    lidar_port: (h.lidar_port.clone().unwrap_or("/dev/ttyUSB0".into()), h.lidar_baud.unwrap_or(r.lidar_baud_rate)),
-                    camera_dir: h.camera_dir.clone(),
-                    volts_per_count: h.volts_per_count.ok_or(RunnerError::MissingVoltsPerCount)?,
-                    geometry,
-                    motors,
-                    beams: 450,
-                };
+                let hw = HardwareConfig::for_robot(r, &config.hardware)?;
                 RunnerBackend::Hardware(Box::new(HardwareBackend::open(hw)?))
             }
         };
-        let mut to = if options.alert_to.is_empty() { config.alerts.to.clone() } else { options.alert_to };
-        if to.is_empty() {
-            to.push("responder@localhost".into());
-        }
-        let mut route = SinkSpec::eml(to, &options.out_dir.join("alerts"));
-        route.smtp_url = options.smtp_url.or(config.alerts.smtp_url.clone());
-        route.validate()?;
-        let mut courier_config = CourierConfig::new(&options.out_dir.join("outbox"));
-        if let Some(dir) = options.fallback_outbox {
-            courier_config.fallback_dir = Some(dir);
-        }
-        courier_config.default_route = Some(route.clone());
-        let courier = Courier::start(courier_config, options.sink_factory.unwrap_or_else(default_sink_factory))?;
+        let alerts = config.alerts.overridden(&options.alert_to, options.smtp_url.as_deref());
+        let (courier, route) = alerts.start(&options.out_dir, options.fallback_outbox.as_deref(), options.sink_factory)?;
         let raised_live = RaisedLive::default();
         let live = LiveAlerts { courier: courier.handle(), route: route.clone(), raised: Arc::clone(&raised_live) };
         let mut patrol = Patrol::new(backend, map, landmarks, mission, start).with_alert_raiser(live);
         if let Some(d) = detector {
             patrol = patrol.with_perception(d);
+        }
+        if let Some(build) = &options.dock_approach {
+            let approach = build(patrol.backend_mut().sim_mut());
+            patrol = patrol.with_dock_approach(approach);
         }
         Ok(Self { patrol, order, courier, route, raised_live, out_dir: options.out_dir })
     }
@@ -615,6 +629,22 @@ impl PatrolRunner {
         }
     }
 
+    /// Raises the alerts a finished round raises when it ends ([`alerts_for`]: the fall alert if
+    /// it could not be raised when it was confirmed, with the decisive frame; a person not found,
+    /// a robot fault, a stranded robot, unreachable rooms) into `courier` to `route`; each with
+    /// what became of it (queued or merged, kept where) or why it could not be raised. Shared by
+    /// [`PatrolRunner::run_round`] and the ROS mission node.
+    pub fn raise_round_alerts(courier: &CourierHandle, route: &SinkSpec, report: &RoundReport) -> Vec<(Alert, Result<Raised, String>)> {
+        alerts_for(report, omobot_alert::now_unix_s())
+            .into_iter()
+            .map(|alert| {
+                let image = if Some(&alert) == report.fall_alert.as_ref() { report.decisive_png.as_deref() } else { None };
+                let raised = courier.raise(&alert, image, route).map_err(|e| error_chain(&e));
+                (alert, raised)
+            })
+            .collect()
+    }
+
     /// Runs one round (its fall alert raised the moment it was confirmed), raises the round's
     /// other alerts and writes its log. Alerts are sent beside the patrol; a failed send is kept
     /// and retried, and never ends the run.
@@ -622,11 +652,7 @@ impl PatrolRunner {
         let wall = Instant::now();
         let report = self.patrol.run_round(&self.order)?;
         let mut alerts: Vec<_> = self.raised_live.lock().unwrap_or_else(std::sync::PoisonError::into_inner).drain(..).collect();
-        for alert in alerts_for(&report, omobot_alert::now_unix_s()) {
-            let image = if Some(&alert) == report.fall_alert.as_ref() { report.decisive_png.as_deref() } else { None };
-            let raised = self.courier.raise(&alert, image, &self.route).map_err(|e| error_chain(&e));
-            alerts.push((alert, raised));
-        }
+        alerts.extend(Self::raise_round_alerts(&self.courier.handle(), &self.route, &report));
         let log_path = self.out_dir.join(format!("round-{}.json", report.round));
         std::fs::write(&log_path, serde_json::to_string_pretty(&report)? + "\n")
             .map_err(|source| RunnerError::Write { path: log_path.clone(), source })?;
@@ -737,6 +763,29 @@ mod tests {
         assert!(matches!(err, RunnerError::Landmarks { .. }));
         assert!(std::error::Error::source(&err).is_some());
         assert_eq!(WorldFiles::default().load().unwrap().landmarks.order().len(), 3);
+    }
+
+    #[test]
+    fn a_runs_alerts_go_to_its_own_recipients_and_server_else_the_configurations_through_the_outbox() {
+        let file = AlertSection { to: vec!["file@example.org".into()], smtp_url: Some("smtp://mail.example.org:25".into()) };
+        assert_eq!(file.overridden(&[], None), file);
+        let run = file.overridden(&["cli@example.org".into()], Some("smtp://127.0.0.1:2525"));
+        assert_eq!(
+            (run.to.as_slice(), run.smtp_url.as_deref()),
+            (["cli@example.org".to_string()].as_slice(), Some("smtp://127.0.0.1:2525"))
+        );
+        let dir = tempfile::tempdir().unwrap();
+        let (courier, route) = AlertSection::default().start(dir.path(), Some(&dir.path().join("fallback")), None).unwrap();
+        assert_eq!((route.to.as_slice(), route.smtp_url.as_deref()), (["responder@localhost".to_string()].as_slice(), None));
+        assert_eq!(route.eml_dir, dir.path().join("alerts"));
+        let alert = Alert::new(omobot_alert::AlertKind::PersonNotFound, 1.0e9);
+        let raised = courier.raise(&alert, None, &route).unwrap();
+        assert_eq!(raised.store, omobot_alert::Store::Outbox(dir.path().join("outbox")));
+        assert!(courier.wait_idle(Duration::from_secs(10)));
+        assert_eq!(std::fs::read_dir(dir.path().join("alerts")).unwrap().count(), 1);
+        assert!(courier.shutdown(Duration::from_secs(1)).kept.is_empty());
+        let nobody = AlertSection { to: vec!["not an address".into()], smtp_url: None };
+        assert!(matches!(nobody.start(dir.path(), None, None), Err(RunnerError::Sink(_))));
     }
 
     /// A runner on the built-in home, kitchen only, no detector, writing into `dir`.

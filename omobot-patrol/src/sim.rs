@@ -15,6 +15,10 @@
 //!   obstacle cell collides when its centre is inside it, a person when their circle overlaps
 //!   it), or, with `footprint: None`, the disc of `body_radius_m`.
 //!
+//! - Scene ([`SceneCamera`], none by default): something else the camera sees, e.g. the dock's
+//!   ArUco marker drawn by `omobot-dock` from the true pose; its frames (over the person photo
+//!   when one is in view) are returned whenever it has a line of sight to the camera.
+//!
 //! - Faults ([`FaultRates`], off by default): LiDAR dropouts and garbage, encoder line noise, a
 //!   silent motor board, a blank camera, battery sag, a person who moves — see [`crate::sim_faults`].
 //!
@@ -100,6 +104,48 @@ impl SimConfig {
             faults: FaultRates::NONE,
         })
     }
+
+    /// [`SimConfig::omobot`] with a robot's own parts: its geometry and motor fits (`robot`;
+    /// the defaults without one), its camera, and the body the mission's safety checks (footprint
+    /// or disc), so the simulated robot is the one the mission plans for.
+    pub fn for_robot(
+        seed: u64,
+        start: Pose2,
+        soc: f64,
+        robot: Option<&omobot_drive::RobotConfig>,
+        camera: Option<&PinholeCamera>,
+        safety: &crate::safety::SafetyConfig,
+    ) -> Result<Self, BackendError> {
+        let mut sim = Self::omobot(seed, start, soc)?;
+        if let Some(r) = robot {
+            sim.geometry = r.geometry;
+            sim.lidar_range_m = r.lidar_range_m;
+            if let Some(m) = r.motors {
+                sim.motors = m;
+            }
+        }
+        if let Some(c) = camera {
+            sim.camera = c.clone();
+        }
+        sim.body_radius_m = safety.body_radius_m;
+        sim.footprint = safety.footprint;
+        Ok(sim)
+    }
+}
+
+/// Why a [`SceneCamera`] could not draw a frame.
+pub type SceneError = Box<dyn std::error::Error + Send + Sync>;
+
+/// Something the simulated camera sees besides the people (e.g. the dock's marker), drawn from the
+/// true pose ([`SimBackend::set_scene`]).
+pub trait SceneCamera: Send {
+    /// Where the scene's object is on the map (x, y), metres: it is drawn only while the camera
+    /// has a line of sight to this point through the true layout.
+    fn anchor_m(&self) -> (f64, f64);
+    /// The frame the camera sees from `t_map_camera` (the camera's position on the map and its
+    /// heading, the robot's; its height and optics are the scene's), drawn over `behind` (the
+    /// person photo in view, if any), or `None` when the object is out of view.
+    fn render(&mut self, t_map_camera: &Pose2, behind: Option<&image::RgbImage>) -> Result<Option<image::RgbImage>, SceneError>;
 }
 
 /// A collision of the true body: when, where (true pose), with what, under which command.
@@ -147,6 +193,7 @@ pub struct SimBackend {
     /// Camera frames that showed a person: (t, photo).
     pub photos_shown: Vec<(f64, String)>,
     faults: Faults,
+    scene: Option<Box<dyn SceneCamera>>,
 }
 
 fn ray_circle(o: (f64, f64), d: (f64, f64), c: (f64, f64, f64)) -> Option<f64> {
@@ -198,6 +245,7 @@ impl SimBackend {
             collision_log: Vec::new(),
             trajectory: vec![(0.0, config.start.x_m, config.start.y_m, config.start.theta_rad)],
             photos_shown: Vec::new(),
+            scene: None,
             config,
         })
     }
@@ -205,6 +253,48 @@ impl SimBackend {
     /// The true pose `T_map_robot`.
     pub fn true_pose(&self) -> Pose2 {
         self.drive.pose
+    }
+
+    /// Draws `scene` into the camera's frames too (see the module docs); replaces any before.
+    pub fn set_scene(&mut self, scene: Box<dyn SceneCamera>) {
+        self.scene = Some(scene);
+    }
+
+    /// [`SimBackend::set_scene`] as a builder.
+    pub fn with_scene(mut self, scene: Box<dyn SceneCamera>) -> Self {
+        self.set_scene(scene);
+        self
+    }
+
+    /// The camera's model (its calibration or nominal field of view).
+    pub fn camera(&self) -> &PinholeCamera {
+        &self.config.camera
+    }
+
+    /// The camera's position ahead of `base_link`, metres.
+    pub fn camera_offset_m(&self) -> f64 {
+        self.config.camera_offset_m
+    }
+
+    /// The camera's pose on the map (position and heading) for the robot at `pose`.
+    fn camera_pose(&self, pose: &Pose2) -> Pose2 {
+        let (s, c) = pose.theta_rad.sin_cos();
+        Pose2::new(pose.x_m + c * self.config.camera_offset_m, pose.y_m + s * self.config.camera_offset_m, pose.theta_rad)
+    }
+
+    /// The scene's frame over `behind`, when a scene is set and in line of sight.
+    fn scene_frame(&mut self, behind: Option<&image::RgbImage>) -> Result<Option<image::RgbImage>, BackendError> {
+        let Some(anchor) = self.scene.as_ref().map(|s| s.anchor_m()) else { return Ok(None) };
+        let cam = self.camera_pose(&self.drive.pose);
+        let (dx, dy) = (anchor.0 - cam.x_m, anchor.1 - cam.y_m);
+        let dist = dx.hypot(dy);
+        if self.cast((cam.x_m, cam.y_m), dy.atan2(dx), dist, false) + 0.05 < dist {
+            return Ok(None);
+        }
+        let Some(scene) = self.scene.as_mut() else { return Ok(None) };
+        scene
+            .render(&cam, behind)
+            .map_err(|e| BackendError::Device { device: "simulated camera scene".into(), source: std::io::Error::other(e) })
     }
 
     /// The world simulated.
@@ -442,7 +532,9 @@ impl RobotBackend for SimBackend {
             return Ok(None);
         }
         let pose = self.drive.pose;
-        let Some((k, _)) = self.in_view(&pose) else { return Ok(None) };
+        let Some((k, _)) = self.in_view(&pose) else {
+            return Ok(self.scene_frame(None)?.map(|image| Frame { image, source: None }));
+        };
         let person = &self.world.people[k];
         // The same photo for the same viewpoint (0.25 m cells, 45° sectors).
         let key = ((pose.x_m / 0.25).round() as i64, (pose.y_m / 0.25).round() as i64, (pose.theta_rad / 0.785).round() as i64, k);
@@ -459,6 +551,7 @@ impl RobotBackend for SimBackend {
             }
         };
         self.photos_shown.push((self.time_s, path.display().to_string()));
+        let image = self.scene_frame(Some(&image))?.unwrap_or(image);
         Ok(Some(Frame { image, source: Some(path) }))
     }
 

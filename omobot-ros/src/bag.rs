@@ -68,13 +68,24 @@ fn header_bytes(fields: &[(&str, &[u8])]) -> Vec<u8> {
 
 /// A whole record: header length, header, data length, data.
 fn record_bytes(fields: &[(&str, &[u8])], data: &[u8]) -> Vec<u8> {
-    let header = header_bytes(fields);
-    let mut out = Vec::with_capacity(8 + header.len() + data.len());
-    out.extend_from_slice(&(header.len() as u32).to_le_bytes());
-    out.extend_from_slice(&header);
+    let mut out = Vec::new();
+    append_record(&mut out, fields, data);
+    out
+}
+
+/// Appends a whole record to `out` (no intermediate buffer).
+fn append_record(out: &mut Vec<u8>, fields: &[(&str, &[u8])], data: &[u8]) {
+    let header_len: usize = fields.iter().map(|(name, value)| 4 + name.len() + 1 + value.len()).sum();
+    out.reserve(8 + header_len + data.len());
+    out.extend_from_slice(&(header_len as u32).to_le_bytes());
+    for (name, value) in fields {
+        out.extend_from_slice(&((name.len() + 1 + value.len()) as u32).to_le_bytes());
+        out.extend_from_slice(name.as_bytes());
+        out.push(b'=');
+        out.extend_from_slice(value);
+    }
     out.extend_from_slice(&(data.len() as u32).to_le_bytes());
     out.extend_from_slice(data);
-    out
 }
 
 /// One connection (topic + type) of a bag.
@@ -135,6 +146,8 @@ pub struct BagWriter {
     chunk_times: Option<(f64, f64)>,
     chunks: Vec<ChunkInfo>,
     messages: u64,
+    /// The serialiser's buffer, reused from message to message.
+    scratch: Vec<u8>,
 }
 
 impl std::fmt::Debug for BagWriter {
@@ -160,6 +173,7 @@ impl BagWriter {
             chunk_times: None,
             chunks: Vec::new(),
             messages: 0,
+            scratch: Vec::new(),
         };
         writer.put(MAGIC)?;
         let header = writer.bag_header(0, 0, 0);
@@ -196,28 +210,45 @@ impl BagWriter {
 
     /// Writes one typed message on `topic` at `t_s` (seconds since the epoch).
     pub fn write<T: RosMessageType>(&mut self, topic: &str, t_s: f64, message: &T) -> Result<(), RosError> {
-        let data = roslibrust_serde_rosmsg::to_vec_skip_length(message)
-            .map_err(|source| RosError::Serde { type_name: T::DESCRIPTION.ros_type_name, source: source.into() })?;
+        self.write_typed(topic, t_s, message, false)
+    }
+
+    /// Writes one typed message of a latched topic (a map): `rosbag play` latches it again.
+    pub fn write_latched<T: RosMessageType>(&mut self, topic: &str, t_s: f64, message: &T) -> Result<(), RosError> {
+        self.write_typed(topic, t_s, message, true)
+    }
+
+    /// Serialises `message` into the reused buffer and writes it; the connection is built once
+    /// per topic.
+    fn write_typed<T: RosMessageType>(&mut self, topic: &str, t_s: f64, message: &T, latching: bool) -> Result<(), RosError> {
         let d = &T::DESCRIPTION;
-        let connection = Connection {
-            topic: topic.to_string(),
-            type_name: d.ros_type_name.to_string(),
-            md5sum: d.md5sum.to_string(),
-            definition: d.definition.to_string(),
-            latching: false,
-        };
-        self.write_raw(&connection, t_s, &data)
+        let mut data = std::mem::take(&mut self.scratch);
+        data.clear();
+        let written = roslibrust_serde_rosmsg::to_writer_skip_length(&mut data, message)
+            .map_err(|source| RosError::Serde { type_name: d.ros_type_name, source: source.into() });
+        let result = written.and_then(|()| {
+            let body = data.as_slice();
+            match self.ids.get(topic) {
+                Some(&id) => self.write_message(id, t_s, body),
+                None => {
+                    let connection = Connection {
+                        topic: topic.to_string(),
+                        type_name: d.ros_type_name.to_string(),
+                        md5sum: d.md5sum.to_string(),
+                        definition: d.definition.to_string(),
+                        latching,
+                    };
+                    self.write_raw(&connection, t_s, body)
+                }
+            }
+        });
+        self.scratch = data;
+        result
     }
 
     /// Writes one serialised message (ROS 1 wire format without the length prefix) of `connection`.
     /// A topic keeps the connection it was first written with.
     pub fn write_raw(&mut self, connection: &Connection, t_s: f64, data: &[u8]) -> Result<(), RosError> {
-        if data.len() > MAX_RECORD_BYTES {
-            return Err(RosError::Bag(format!("a {}-byte message exceeds {MAX_RECORD_BYTES} bytes", data.len())));
-        }
-        if self.messages >= MAX_BAG_RECORDS {
-            return Err(RosError::Bag(format!("more than {MAX_BAG_RECORDS} messages")));
-        }
         let id = match self.ids.get(&connection.topic) {
             Some(&id) => id,
             None => {
@@ -230,14 +261,25 @@ impl BagWriter {
                 id
             }
         };
+        self.write_message(id, t_s, data)
+    }
+
+    /// Appends a message of connection `id` to the open chunk (its connection record first, once
+    /// per chunk), closing the chunk when it is full.
+    fn write_message(&mut self, id: u32, t_s: f64, data: &[u8]) -> Result<(), RosError> {
+        if data.len() > MAX_RECORD_BYTES {
+            return Err(RosError::Bag(format!("a {}-byte message exceeds {MAX_RECORD_BYTES} bytes", data.len())));
+        }
+        if self.messages >= MAX_BAG_RECORDS {
+            return Err(RosError::Bag(format!("more than {MAX_BAG_RECORDS} messages")));
+        }
         if !self.chunk_conns.contains(&id) {
             self.chunk_conns.push(id);
             let record = self.connections[id as usize].record(id);
             self.chunk.extend_from_slice(&record);
         }
         let offset = self.chunk.len() as u32;
-        let record = record_bytes(&[("op", &[op::MSG_DATA]), ("conn", &id.to_le_bytes()), ("time", &time_bytes(t_s))], data);
-        self.chunk.extend_from_slice(&record);
+        append_record(&mut self.chunk, &[("op", &[op::MSG_DATA]), ("conn", &id.to_le_bytes()), ("time", &time_bytes(t_s))], data);
         self.chunk_index.entry(id).or_default().push((t_s, offset));
         self.chunk_times = Some(match self.chunk_times {
             Some((a, b)) => (a.min(t_s), b.max(t_s)),
@@ -325,8 +367,8 @@ impl BagWriter {
 /// One message read from a bag.
 #[derive(Debug, Clone)]
 pub struct BagMessage {
-    /// Its connection (topic, type).
-    pub connection: Connection,
+    /// Its connection (topic, type), shared by the messages of the connection.
+    pub connection: std::sync::Arc<Connection>,
     /// Receive time, seconds since the epoch.
     pub t_s: f64,
     /// The serialised message (ROS 1 wire format without the length prefix).
@@ -412,7 +454,7 @@ fn record_at(bytes: &[u8], pos: usize) -> Result<(Fields, &[u8], usize), RosErro
 pub struct BagReader {
     path: PathBuf,
     input: BufReader<File>,
-    connections: HashMap<u32, Connection>,
+    connections: HashMap<u32, std::sync::Arc<Connection>>,
     chunk: Vec<u8>,
     chunk_pos: usize,
     read: u64,
@@ -493,7 +535,7 @@ impl BagReader {
                 definition: header.get("message_definition").map(|d| String::from_utf8_lossy(d).into_owned()).unwrap_or_default(),
                 latching: header.get("latching") == Some(b"1"),
             };
-            self.connections.insert(id, connection);
+            self.connections.insert(id, std::sync::Arc::new(connection));
         }
         Ok(())
     }
@@ -503,7 +545,7 @@ impl BagReader {
         let id = fields.u32("conn")?;
         let connection = self.connections.get(&id).ok_or_else(|| RosError::Bag(format!("message of unknown connection {id}")))?;
         let t_s = time_of(fields.need("time")?).ok_or_else(|| RosError::Bag("time field is not 8 bytes".into()))?;
-        Ok(BagMessage { connection: connection.clone(), t_s, data: data.to_vec() })
+        Ok(BagMessage { connection: std::sync::Arc::clone(connection), t_s, data: data.to_vec() })
     }
 
     /// The next message, `None` at the end of the bag (at most [`MAX_BAG_RECORDS`]).

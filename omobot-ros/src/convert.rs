@@ -72,17 +72,36 @@ pub fn scan_from_ros(msg: &sensor_msgs::LaserScan) -> Result<LaserScan, RosError
     })
 }
 
-/// An `rgb8` Image message of `image`.
+/// An `rgb8` Image message of `image` (its pixels copied; see [`rgb_into_image`]).
 pub fn rgb_to_image(image: &RgbImage, frame_id: &str, t_s: f64) -> sensor_msgs::Image {
+    rgb_into_image(image.clone(), frame_id, t_s)
+}
+
+/// An `rgb8` Image message holding `image`'s pixels (moved, not copied).
+pub fn rgb_into_image(image: RgbImage, frame_id: &str, t_s: f64) -> sensor_msgs::Image {
+    let (width, height) = image.dimensions();
     sensor_msgs::Image {
         header: header(frame_id, t_s),
-        height: image.height(),
-        width: image.width(),
+        height,
+        width,
         encoding: "rgb8".to_string(),
         is_bigendian: 0,
-        step: image.width() * 3,
-        data: image.as_raw().clone(),
+        step: width * 3,
+        data: image.into_raw(),
     }
+}
+
+/// The RGB picture of an Image message it consumes: a packed `rgb8` message's bytes become the
+/// picture without a copy; other encodings and padded rows are converted as [`image_to_rgb`].
+pub fn image_into_rgb(msg: sensor_msgs::Image) -> Result<RgbImage, RosError> {
+    let packed = u64::from(msg.step) == u64::from(msg.width) * 3
+        && msg.data.len() as u64 == u64::from(msg.step) * u64::from(msg.height)
+        && u64::from(msg.width) * u64::from(msg.height) <= MAX_IMAGE_PIXELS;
+    if msg.encoding == "rgb8" && packed && msg.width > 0 && msg.height > 0 {
+        let (w, h) = (msg.width, msg.height);
+        return RgbImage::from_raw(w, h, msg.data).ok_or_else(|| RosError::invalid("Image", "data does not fit the size"));
+    }
+    image_to_rgb(&msg)
 }
 
 /// The RGB picture of an Image message (`rgb8`, `bgr8`, `rgba8`, `bgra8` or `mono8`; at most
@@ -282,6 +301,10 @@ mod tests {
         let mut short = msg.clone();
         short.data.truncate(10);
         assert!(matches!(image_to_rgb(&short), Err(RosError::Invalid { .. })));
+        // A packed rgb8 message becomes the picture as it is; a padded one is converted.
+        assert_eq!(image_into_rgb(msg.clone()).unwrap(), img);
+        assert_eq!(image_into_rgb(padded).unwrap().get_pixel(0, 1).0, [12, 13, 14]);
+        assert_eq!(image_into_rgb(rgb_into_image(img.clone(), "camera", 0.0)).unwrap(), img);
         let mut odd = msg;
         odd.encoding = "16UC1".into();
         assert!(matches!(image_to_rgb(&odd), Err(RosError::Encoding(_))));

@@ -38,9 +38,15 @@ pub enum RosError {
     /// The fall detector failed.
     #[error("fall detector")]
     Vision(#[source] omobot_vision::VisionError),
-    /// The simulator failed.
-    #[error("simulator")]
+    /// The simulator or the robot's boards failed.
+    #[error("robot backend")]
     Backend(#[source] omobot_patrol::BackendError),
+    /// The robot could not be set up from its run configuration (its files, the hardware section).
+    #[error("robot setup")]
+    Setup(#[source] Box<omobot_patrol::RunnerError>),
+    /// The patrol mission failed.
+    #[error("patrol mission")]
+    Mission(#[source] omobot_patrol::MissionError),
     /// A bag file could not be read or written.
     #[error("bag file {path}")]
     Io {
@@ -71,6 +77,11 @@ impl RosError {
     /// An [`RosError::Invalid`].
     pub(crate) fn invalid(what: &'static str, why: impl Into<String>) -> Self {
         Self::Invalid { what, why: why.into() }
+    }
+
+    /// A [`RosError::Setup`].
+    pub(crate) fn setup(error: omobot_patrol::RunnerError) -> Self {
+        Self::Setup(Box::new(error))
     }
 
     /// A [`RosError::Ros`] keeping its cause.

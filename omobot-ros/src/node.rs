@@ -5,6 +5,7 @@
 
 use std::future::Future;
 use std::path::PathBuf;
+use std::sync::Arc;
 use std::time::Duration;
 
 use image::RgbImage;
@@ -14,11 +15,12 @@ use omobot_patrol::{OccupancyGrid, RobotBackend};
 use omobot_vision::{FallDetector, FrameDetection};
 use roslibrust::ros1::{NodeHandle, Publisher};
 use serde::{Deserialize, Serialize};
-use tokio::sync::{mpsc, watch};
+use tokio::sync::watch;
 
 use crate::bag::BagWriter;
 use crate::convert;
 use crate::error::RosError;
+use crate::latest::Latest;
 use crate::msgs::{geometry_msgs, nav_msgs, sensor_msgs, std_msgs, tf2_msgs};
 
 /// The topics omobot publishes and subscribes to by default.
@@ -78,9 +80,16 @@ pub struct FallEvent {
     pub fallen: usize,
     /// Best person score.
     pub best_score: f32,
-    /// Robot pose `T_odom_base` when known (x, y metres, yaw radians).
+    /// Robot pose when known (x, y metres, yaw radians): `T_map_base` of the mission node's
+    /// localisation, `T_odom_base` of the simulator node.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub pose: Option<[f64; 3]>,
+    /// The patrol round (mission node).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub round: Option<usize>,
+    /// More about the event: a round's outcome (`round_end`), an alert (`fall_alert`, `alert`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub detail: Option<serde_json::Value>,
 }
 
 impl FallEvent {
@@ -99,12 +108,24 @@ impl FallEvent {
             fallen: detection.fallen_count(),
             best_score: detection.best_score(),
             pose: None,
+            round: None,
+            detail: None,
         }
     }
 
-    /// A round event (`round_start` or `round_end`).
+    /// An event without a frame (`round_start`, `round_end`, `fall_alert`, `alert`).
     pub fn round(event: &str, t_s: f64) -> Self {
-        Self { event: event.to_string(), t_s, frame_id: String::new(), persons: 0, fallen: 0, best_score: 0.0, pose: None }
+        Self {
+            event: event.to_string(),
+            t_s,
+            frame_id: String::new(),
+            persons: 0,
+            fallen: 0,
+            best_score: 0.0,
+            pose: None,
+            round: None,
+            detail: None,
+        }
     }
 
     /// The `std_msgs/String` of the event.
@@ -114,64 +135,78 @@ impl FallEvent {
 }
 
 /// Connects to the master.
-async fn connect(master_uri: &str, name: &str) -> Result<NodeHandle, RosError> {
+pub(crate) async fn connect(master_uri: &str, name: &str) -> Result<NodeHandle, RosError> {
     NodeHandle::new(master_uri, name).await.map_err(|e| RosError::ros(format!("connecting to {master_uri} as {name}"), e))
 }
 
 /// Advertises a topic.
-async fn advertise<T: roslibrust::RosMessageType>(nh: &NodeHandle, topic: &str, latching: bool) -> Result<Publisher<T>, RosError> {
+pub(crate) async fn advertise<T: roslibrust::RosMessageType>(
+    nh: &NodeHandle,
+    topic: &str,
+    latching: bool,
+) -> Result<Publisher<T>, RosError> {
     nh.advertise::<T>(topic, QUEUE, latching).await.map_err(|e| RosError::ros(format!("advertising {topic}"), e))
 }
 
 /// Publishes a message.
-async fn publish<T: roslibrust::RosMessageType>(publisher: &Publisher<T>, topic: &str, msg: &T) -> Result<(), RosError> {
+pub(crate) async fn publish<T: roslibrust::RosMessageType>(publisher: &Publisher<T>, topic: &str, msg: &T) -> Result<(), RosError> {
     publisher.publish(msg).await.map_err(|e| RosError::ros(format!("publishing on {topic}"), e))
 }
 
-/// An image received from a camera topic.
+/// A camera message as it arrived (decoded only once it is the one the detector judges).
+enum RawFrame {
+    Image(sensor_msgs::Image),
+    Compressed(sensor_msgs::CompressedImage),
+    Failed(RosError),
+}
+
+/// A decoded camera frame.
 struct Received {
     image: RgbImage,
     frame_id: String,
     t_s: f64,
 }
 
-/// Subscribes to `topic` and forwards every image (decoded) into `tx`, dropping frames while the
-/// detector is busy; frames that do not decode are counted in the returned receiver's place.
-async fn forward_images(
-    nh: &NodeHandle,
-    topic: &str,
-    compressed: bool,
-    tx: mpsc::Sender<Result<Received, RosError>>,
-) -> Result<(), RosError> {
+impl RawFrame {
+    /// Decodes the frame (its pixels moved out of a packed rgb8 message, not copied).
+    fn decode(self) -> Result<Received, RosError> {
+        match self {
+            Self::Image(mut m) => {
+                let frame_id = std::mem::take(&mut m.header.frame_id);
+                let t_s = convert::seconds_of(&m.header.stamp);
+                Ok(Received { image: convert::image_into_rgb(m)?, frame_id, t_s })
+            }
+            Self::Compressed(m) => {
+                let image = convert::compressed_to_rgb(&m)?;
+                Ok(Received { image, t_s: convert::seconds_of(&m.header.stamp), frame_id: m.header.frame_id })
+            }
+            Self::Failed(e) => Err(e),
+        }
+    }
+}
+
+/// Subscribes to `topic` and keeps its newest message in `latest` (the detector takes and
+/// decodes only that one; those it had no time for are dropped undecoded).
+async fn forward_images(nh: &NodeHandle, topic: &str, compressed: bool, latest: Arc<Latest<RawFrame>>) -> Result<(), RosError> {
     let what = |e| RosError::ros(format!("subscribing to {topic}"), e);
     if compressed {
         let mut sub = nh.subscribe::<sensor_msgs::CompressedImage>(topic, QUEUE).await.map_err(what)?;
         tokio::spawn(async move {
             while let Some(msg) = sub.next().await {
-                let item = match msg {
-                    Ok(m) => convert::compressed_to_rgb(&m).map(|image| Received {
-                        image,
-                        t_s: convert::seconds_of(&m.header.stamp),
-                        frame_id: m.header.frame_id,
-                    }),
-                    Err(e) => Err(RosError::ros("receiving a CompressedImage", e)),
-                };
-                let _ = tx.try_send(item);
+                latest.put(match msg {
+                    Ok(m) => RawFrame::Compressed(m),
+                    Err(e) => RawFrame::Failed(RosError::ros("receiving a CompressedImage", e)),
+                });
             }
         });
     } else {
         let mut sub = nh.subscribe::<sensor_msgs::Image>(topic, QUEUE).await.map_err(what)?;
         tokio::spawn(async move {
             while let Some(msg) = sub.next().await {
-                let item = match msg {
-                    Ok(m) => convert::image_to_rgb(&m).map(|image| Received {
-                        image,
-                        t_s: convert::seconds_of(&m.header.stamp),
-                        frame_id: m.header.frame_id,
-                    }),
-                    Err(e) => Err(RosError::ros("receiving an Image", e)),
-                };
-                let _ = tx.try_send(item);
+                latest.put(match msg {
+                    Ok(m) => RawFrame::Image(m),
+                    Err(e) => RawFrame::Failed(RosError::ros("receiving an Image", e)),
+                });
             }
         });
     }
@@ -243,9 +278,9 @@ impl DetectorNode {
         let nh = connect(&c.master_uri, &c.node_name).await?;
         let events = advertise::<std_msgs::String>(&nh, &c.events_topic, false).await?;
         let annotated = advertise::<sensor_msgs::Image>(&nh, &c.annotated_topic, false).await?;
-        let (tx, mut rx) = mpsc::channel(1);
-        forward_images(&nh, &c.image_topic, c.compressed, tx).await?;
-        let (scan_tx, scan_rx) = watch::channel::<Option<LaserScan>>(None);
+        let latest = Arc::new(Latest::new());
+        forward_images(&nh, &c.image_topic, c.compressed, Arc::clone(&latest)).await?;
+        let (scan_tx, scan_rx) = watch::channel::<Option<Arc<LaserScan>>>(None);
         if let Some(topic) = &c.scan_topic {
             let mut sub = nh
                 .subscribe::<sensor_msgs::LaserScan>(topic, QUEUE)
@@ -254,7 +289,7 @@ impl DetectorNode {
             tokio::spawn(async move {
                 while let Some(Ok(msg)) = sub.next().await {
                     if let Ok(scan) = convert::scan_from_ros(&msg) {
-                        let _ = scan_tx.send(Some(scan));
+                        let _ = scan_tx.send(Some(Arc::new(scan)));
                     }
                 }
             });
@@ -265,14 +300,11 @@ impl DetectorNode {
             if c.max_frames.is_some_and(|m| frames >= m) {
                 break;
             }
-            let received = tokio::select! {
+            let raw = tokio::select! {
                 () = &mut stop => break,
-                item = rx.recv() => match item {
-                    Some(item) => item,
-                    None => break,
-                },
+                raw = latest.take() => raw,
             };
-            let received = match received {
+            let received = match tokio::task::block_in_place(|| raw.decode()) {
                 Ok(r) => r,
                 Err(e) => {
                     on_error(&e);
@@ -281,13 +313,13 @@ impl DetectorNode {
             };
             let scan = scan_rx.borrow().clone();
             let detector = &mut self.detector;
-            let detection = tokio::task::block_in_place(|| detector.detect(&received.image, scan.as_ref())).map_err(RosError::Vision)?;
+            let detection = tokio::task::block_in_place(|| detector.detect(&received.image, scan.as_deref())).map_err(RosError::Vision)?;
             frames += 1;
             let event = FallEvent::of_detection(&detection, &received.frame_id, received.t_s);
             publish(&events, &c.events_topic, &event.to_msg()?).await?;
             on_event(&event);
             let picture = omobot_vision::annotate(&received.image, &detection.persons, &detection.verdicts);
-            publish(&annotated, &c.annotated_topic, &convert::rgb_to_image(&picture, &received.frame_id, received.t_s)).await?;
+            publish(&annotated, &c.annotated_topic, &convert::rgb_into_image(picture, &received.frame_id, received.t_s)).await?;
         }
         Ok(frames)
     }
@@ -380,21 +412,20 @@ struct Outputs {
     bag: Option<BagWriter>,
 }
 
-impl Outputs {
-    /// Publishes `msg` on `topic` and records it.
-    async fn send<T: roslibrust::RosMessageType>(
-        bag: &mut Option<BagWriter>,
-        publisher: &Publisher<T>,
-        topic: &str,
-        t_s: f64,
-        msg: &T,
-    ) -> Result<(), RosError> {
-        publish(publisher, topic, msg).await?;
-        if let Some(bag) = bag {
-            bag.write(topic, t_s, msg)?;
-        }
-        Ok(())
+/// Publishes `msg` on `topic` and writes it into the bag being recorded, if one is open (the one
+/// way the nodes send: the `/cmd_vel` node's run and the mission's rounds).
+pub(crate) async fn publish_and_record<T: roslibrust::RosMessageType>(
+    bag: &mut Option<BagWriter>,
+    publisher: &Publisher<T>,
+    topic: &str,
+    t_s: f64,
+    msg: &T,
+) -> Result<(), RosError> {
+    publish(publisher, topic, msg).await?;
+    if let Some(bag) = bag {
+        bag.write(topic, t_s, msg)?;
     }
+    Ok(())
 }
 
 impl<B: RobotBackend> SimNode<B> {
@@ -440,9 +471,9 @@ impl<B: RobotBackend> SimNode<B> {
         }
         let t0_s = omobot_alert::now_unix_s();
         let map_msg = convert::grid_to_ros(&self.map, frames::MAP, t0_s);
-        Outputs::send(&mut out.bag, &map_pub, topics::MAP, t0_s, &map_msg).await?;
+        publish_and_record(&mut out.bag, &map_pub, topics::MAP, t0_s, &map_msg).await?;
         let start = FallEvent::round("round_start", t0_s);
-        Outputs::send(&mut out.bag, &out.events, topics::EVENTS, t0_s, &start.to_msg()?).await?;
+        publish_and_record(&mut out.bag, &out.events, topics::EVENTS, t0_s, &start.to_msg()?).await?;
         on_event(&start);
 
         let dt_s = 1.0 / c.rate_hz;
@@ -471,32 +502,39 @@ impl<B: RobotBackend> SimNode<B> {
             publish_state(&c, &mut out, &odom, &measured, t_s).await?;
             if let Some(scan) = self.backend.scan().map_err(RosError::Backend)? {
                 let msg = convert::scan_to_ros(&scan, frames::LASER, t_s, dt_s);
-                Outputs::send(&mut out.bag, &out.scan, topics::SCAN, t_s, &msg).await?;
+                publish_and_record(&mut out.bag, &out.scan, topics::SCAN, t_s, &msg).await?;
                 summary.scans += 1;
                 if let Some(frame) = self.backend.capture().map_err(RosError::Backend)? {
                     summary.frames += 1;
-                    let msg = convert::rgb_to_image(&frame.image, frames::CAMERA, t_s);
-                    Outputs::send(&mut out.bag, &out.camera, topics::CAMERA, t_s, &msg).await?;
-                    if let Some(detector) = self.detector.as_mut() {
-                        let detection =
-                            tokio::task::block_in_place(|| detector.detect(&frame.image, Some(&scan))).map_err(RosError::Vision)?;
+                    let judged = match self.detector.as_mut() {
+                        Some(detector) => {
+                            let detection =
+                                tokio::task::block_in_place(|| detector.detect(&frame.image, Some(&scan))).map_err(RosError::Vision)?;
+                            let picture = omobot_vision::annotate(&frame.image, &detection.persons, &detection.verdicts);
+                            Some((detection, picture))
+                        }
+                        None => None,
+                    };
+                    // The frame's pixels move into the message.
+                    let msg = convert::rgb_into_image(frame.image, frames::CAMERA, t_s);
+                    publish_and_record(&mut out.bag, &out.camera, topics::CAMERA, t_s, &msg).await?;
+                    if let Some((detection, picture)) = judged {
                         let mut event = FallEvent::of_detection(&detection, frames::CAMERA, t_s);
                         event.pose = Some([odom.x_m, odom.y_m, odom.theta_rad]);
                         if detection.verdict() == Some(true) {
                             summary.falls += 1;
                         }
-                        Outputs::send(&mut out.bag, &out.events, topics::EVENTS, t_s, &event.to_msg()?).await?;
+                        publish_and_record(&mut out.bag, &out.events, topics::EVENTS, t_s, &event.to_msg()?).await?;
                         on_event(&event);
-                        let picture = omobot_vision::annotate(&frame.image, &detection.persons, &detection.verdicts);
-                        let msg = convert::rgb_to_image(&picture, frames::CAMERA, t_s);
-                        Outputs::send(&mut out.bag, &out.annotated, topics::ANNOTATED, t_s, &msg).await?;
+                        let msg = convert::rgb_into_image(picture, frames::CAMERA, t_s);
+                        publish_and_record(&mut out.bag, &out.annotated, topics::ANNOTATED, t_s, &msg).await?;
                     }
                 }
             }
         }
         let t_end = t0_s + (self.backend.time_s() - began);
         let end = FallEvent::round("round_end", t_end);
-        Outputs::send(&mut out.bag, &out.events, topics::EVENTS, t_end, &end.to_msg()?).await?;
+        publish_and_record(&mut out.bag, &out.events, topics::EVENTS, t_end, &end.to_msg()?).await?;
         on_event(&end);
         summary.odom = odom;
         if let Some(bag) = out.bag.take() {
@@ -509,14 +547,26 @@ impl<B: RobotBackend> SimNode<B> {
 /// Publishes the odometry and the transforms `map` → `odom` → `base_link` → `laser`, `camera`.
 async fn publish_state(c: &SimNodeConfig, out: &mut Outputs, odom: &Pose2, measured: &BodyTwist, t_s: f64) -> Result<(), RosError> {
     let msg = convert::odometry(odom, measured, frames::ODOM, frames::BASE, t_s);
-    Outputs::send(&mut out.bag, &out.odom, topics::ODOM, t_s, &msg).await?;
-    let tf = tf2_msgs::TFMessage {
+    publish_and_record(&mut out.bag, &out.odom, topics::ODOM, t_s, &msg).await?;
+    let tf = tf_message(&c.start, odom, c.laser_offset_m, c.camera_offset_m, t_s);
+    publish_and_record(&mut out.bag, &out.tf, topics::TF, t_s, &tf).await
+}
+
+/// The transforms `map` → `odom` (`map_odom`), `odom` → `base_link` (`odom`), `base_link` →
+/// `laser` (at `laser_offset_m`, 0.12 m up) and `camera` (`camera_offset_m` ahead, 0.15 m up).
+pub(crate) fn tf_message(
+    map_odom: &Pose2,
+    odom: &Pose2,
+    laser_offset_m: (f64, f64),
+    camera_offset_m: f64,
+    t_s: f64,
+) -> tf2_msgs::TFMessage {
+    tf2_msgs::TFMessage {
         transforms: vec![
-            convert::transform(frames::MAP, frames::ODOM, &c.start, 0.0, t_s),
+            convert::transform(frames::MAP, frames::ODOM, map_odom, 0.0, t_s),
             convert::transform(frames::ODOM, frames::BASE, odom, 0.0, t_s),
-            convert::transform(frames::BASE, frames::LASER, &Pose2::new(c.laser_offset_m.0, c.laser_offset_m.1, 0.0), LASER_HEIGHT_M, t_s),
-            convert::transform(frames::BASE, frames::CAMERA, &Pose2::new(c.camera_offset_m, 0.0, 0.0), CAMERA_HEIGHT_M, t_s),
+            convert::transform(frames::BASE, frames::LASER, &Pose2::new(laser_offset_m.0, laser_offset_m.1, 0.0), LASER_HEIGHT_M, t_s),
+            convert::transform(frames::BASE, frames::CAMERA, &Pose2::new(camera_offset_m, 0.0, 0.0), CAMERA_HEIGHT_M, t_s),
         ],
-    };
-    Outputs::send(&mut out.bag, &out.tf, topics::TF, t_s, &tf).await
+    }
 }

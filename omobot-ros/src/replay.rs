@@ -7,13 +7,14 @@ use std::path::Path;
 
 use omobot_core::LaserScan;
 use omobot_drive::Pose2;
-use omobot_patrol::{Costmap, CostmapConfig, MatcherConfig, ScanMatcher};
+use omobot_patrol::{CostmapConfig, MatcherConfig};
 use omobot_vision::FallDetector;
 use roslibrust::RosMessageType;
 
 use crate::bag::BagReader;
 use crate::convert;
 use crate::error::RosError;
+use crate::localise::Localiser;
 use crate::msgs::{nav_msgs, sensor_msgs};
 use crate::node::FallEvent;
 
@@ -38,19 +39,6 @@ pub struct ReplaySummary {
     pub pose: Pose2,
 }
 
-/// `a ∘ b` for planar poses.
-fn compose(a: &Pose2, b: &Pose2) -> Pose2 {
-    let (s, c) = a.theta_rad.sin_cos();
-    Pose2::new(a.x_m + c * b.x_m - s * b.y_m, a.y_m + s * b.x_m + c * b.y_m, omobot_core::wrap_to_pi(a.theta_rad + b.theta_rad))
-}
-
-/// `a⁻¹ ∘ b`: `b` seen from `a`.
-fn between(a: &Pose2, b: &Pose2) -> Pose2 {
-    let (s, c) = a.theta_rad.sin_cos();
-    let (dx, dy) = (b.x_m - a.x_m, b.y_m - a.y_m);
-    Pose2::new(c * dx + s * dy, -s * dx + c * dy, omobot_core::wrap_to_pi(b.theta_rad - a.theta_rad))
-}
-
 /// Replays `bag` from the start pose `start` (`T_map_base` at the first odometry message):
 /// odometry moves the estimate, each scan corrects it against the bag's map (when it has one),
 /// and with a detector every camera frame is judged with the latest scan, `on_event` receiving
@@ -62,43 +50,37 @@ pub fn replay_bag(
     mut on_event: impl FnMut(&FallEvent),
 ) -> Result<ReplaySummary, RosError> {
     let mut reader = BagReader::open(bag)?;
-    let matcher = ScanMatcher::new(MatcherConfig::default());
-    let mut field: Option<Costmap> = None;
+    let mut localiser = Localiser::new(start, MatcherConfig::default());
     let mut scan: Option<LaserScan> = None;
-    let mut last_odom: Option<Pose2> = None;
     let mut summary = ReplaySummary { pose: start, ..ReplaySummary::default() };
     while let Some(message) = reader.next_message()? {
         summary.messages += 1;
         let type_name = message.connection.type_name.as_str();
         if type_name == nav_msgs::OccupancyGrid::DESCRIPTION.ros_type_name {
             let grid = convert::grid_from_ros(&message.decode::<nav_msgs::OccupancyGrid>()?)?;
-            field = Some(Costmap::from_config(&grid, &CostmapConfig::default()));
+            localiser.set_map(&grid, &CostmapConfig::default());
             summary.had_map = true;
         } else if type_name == nav_msgs::Odometry::DESCRIPTION.ros_type_name {
             let msg = message.decode::<nav_msgs::Odometry>()?;
             let p = &msg.pose.pose;
-            let odom = Pose2::new(p.position.x, p.position.y, convert::quaternion_yaw(&p.orientation));
-            if let Some(prev) = last_odom {
-                summary.pose = compose(&summary.pose, &between(&prev, &odom));
-            }
-            last_odom = Some(odom);
+            localiser.odometry(&Pose2::new(p.position.x, p.position.y, convert::quaternion_yaw(&p.orientation)));
+            summary.pose = localiser.pose();
             summary.odometry += 1;
         } else if type_name == sensor_msgs::LaserScan::DESCRIPTION.ros_type_name {
             let s = convert::scan_from_ros(&message.decode::<sensor_msgs::LaserScan>()?)?;
-            if let Some(field) = &field
-                && let Some(corrected) = matcher.correct(field, &s, &summary.pose)
-            {
-                summary.pose = corrected;
+            if localiser.scan(&s) {
                 summary.localised += 1;
             }
+            summary.pose = localiser.pose();
             scan = Some(s);
             summary.scans += 1;
         } else if type_name == sensor_msgs::Image::DESCRIPTION.ros_type_name
             || type_name == sensor_msgs::CompressedImage::DESCRIPTION.ros_type_name
         {
             let (image, frame_id) = if type_name == sensor_msgs::Image::DESCRIPTION.ros_type_name {
-                let msg = message.decode::<sensor_msgs::Image>()?;
-                (convert::image_to_rgb(&msg)?, msg.header.frame_id)
+                let mut msg = message.decode::<sensor_msgs::Image>()?;
+                let frame_id = std::mem::take(&mut msg.header.frame_id);
+                (convert::image_into_rgb(msg)?, frame_id)
             } else {
                 let msg = message.decode::<sensor_msgs::CompressedImage>()?;
                 (convert::compressed_to_rgb(&msg)?, msg.header.frame_id)
@@ -116,19 +98,4 @@ pub fn replay_bag(
         }
     }
     Ok(summary)
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn compose_and_between_are_inverse() {
-        let a = Pose2::new(1.0, -2.0, 2.5);
-        let b = Pose2::new(0.3, 0.4, -2.9);
-        let ab = compose(&a, &b);
-        let back = between(&a, &ab);
-        assert!((back.x_m - b.x_m).abs() < 1e-12 && (back.y_m - b.y_m).abs() < 1e-12);
-        assert!((back.theta_rad - b.theta_rad).abs() < 1e-12);
-    }
 }

@@ -291,6 +291,30 @@ impl Capture {
         frame
     }
 
+    /// The newest frame if one is waiting, without blocking, or how the capture ended: its
+    /// failure (after its reopens) once, then `Ok(None)`; `Ok(None)` after a source that ended.
+    /// The notices waiting are dropped (a polled camera reports frames and its end only).
+    pub fn poll_latest(&mut self) -> Result<Option<Frame>, StreamError> {
+        let mut slot = self.shared.lock();
+        if let Some(frame) = slot.frame.take() {
+            self.shared.changed.notify_all();
+            return Ok(Some(frame));
+        }
+        slot.notices.clear();
+        match slot.done.take() {
+            Some(done) => {
+                self.finished = true;
+                done.map(|()| None)
+            }
+            None => Ok(None),
+        }
+    }
+
+    /// Whether the capture ended (its source ended or it failed for good).
+    pub fn is_finished(&self) -> bool {
+        self.finished
+    }
+
     /// Frames read, dropped, reopens so far.
     pub fn counts(&self) -> CaptureCounts {
         self.shared.lock().counts

@@ -5,8 +5,10 @@
 //! [`watch`] runs each frame through the fall detector, tracks persons across frames
 //! ([`omobot_vision::Tracker`]), confirms a fall over time ([`omobot_vision::FallConfirmer`]) and
 //! reports JSON-line events, statistics (fps, latency, drops), the annotated video or frames, and
-//! fall alerts through the alert outbox ([`Outputs`]).
+//! fall alerts through the alert outbox ([`Outputs`]). The same capture is the hardware
+//! backend's camera ([`CaptureCamera`], an [`omobot_patrol::CameraSource`]).
 
+mod camera;
 mod capture;
 mod error;
 mod events;
@@ -17,6 +19,7 @@ mod outputs;
 mod source;
 mod watch;
 
+pub use camera::{CaptureCamera, is_camera_folder, plug_robot_camera, robot_camera};
 pub use capture::{Capture, CaptureConfig, CaptureCounts, CaptureItem, CaptureNotice, Frame, FrameMode, ReconnectPolicy};
 pub use error::{StreamError, WatchError};
 pub use events::{EndReason, TrackSeen, WatchEvent, WatchStats};

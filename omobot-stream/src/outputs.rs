@@ -90,7 +90,7 @@ impl WatchSink for Outputs<'_> {
         };
         match &self.frames_dir {
             Some(dir) if save => {
-                let path = dir.join(format!("frame-{:06}.png", frame.index));
+                let path = dir.join(frame_png_name(frame.index));
                 omobot_vision::save_png(image, &path)?;
                 Ok(Some(path.display().to_string()))
             }
@@ -102,4 +102,10 @@ impl WatchSink for Outputs<'_> {
         let a = self.alerts.as_ref()?;
         Some(a.courier.raise(alert, Some(png), &a.route).map(|r| r.to_string()).map_err(|e| error_chain(&e)))
     }
+}
+
+/// The file name of frame `index`'s picture: the saved frame and the alert's attachment share it,
+/// so a responder's picture can be found among the saved frames.
+pub(crate) fn frame_png_name(index: u64) -> String {
+    format!("frame-{index:06}.png")
 }

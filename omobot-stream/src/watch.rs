@@ -272,13 +272,13 @@ pub fn watch_opened(
 }
 
 /// The fall alert of a confirmed fall: every person's verdict in the frame, the frame's picture
-/// named after the frame and track.
+/// named as the saved frame is.
 fn fall_alert(fall: &ConfirmedFall, frame: &Frame, detection: &FrameDetection) -> Alert {
     let mut alert = Alert::new(AlertKind::Fall, omobot_alert::now_unix_s());
     alert.id = format!("{}-watch-f{}-t{}", alert.id, frame.index, fall.track_id);
     alert.persons =
         detection.persons.iter().zip(&detection.verdicts).map(|(p, v)| PersonVerdict { score: p.score, fallen: v.fallen() }).collect();
-    alert.image_name = Some(format!("frame-{:06}-track-{}.png", frame.index, fall.track_id));
+    alert.image_name = Some(crate::outputs::frame_png_name(frame.index));
     alert
 }
 

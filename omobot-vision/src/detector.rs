@@ -29,7 +29,7 @@ use crate::backend::BackendChoice;
 use crate::error::VisionError;
 use crate::estimator::{DetectConfig, PoseEstimator, ViewChoice, ViewSearch};
 use crate::fall::{FallClassifier, FallRules, Verdict};
-use crate::fall_mlp::{EMBEDDED_MLP_JSON, EMBEDDED_PAPER_MLP_JSON, FallMlp};
+use crate::fall_mlp::{EMBEDDED_MLP_JSON, EMBEDDED_PAPER_MLP_JSON, FallMlp, FramedMlp};
 use crate::locate::{locate_mlp, locate_model};
 use crate::rotation::{QuarterTurn, RotationFallback, merge_rotated, rotate_frame, unrotate_person};
 use crate::scores::{ViewCriterion, best_score};
@@ -68,7 +68,7 @@ impl ClassifierKind {
     pub fn load(self, mlp_path: Option<&std::path::Path>) -> Result<Box<dyn FallClassifier + Send + Sync>, VisionError> {
         match self {
             Self::Rules => Ok(Box::new(FallRules::default())),
-            Self::Mlp | Self::PaperMlp => Ok(Box::new(load_fall_mlp(self, mlp_path)?)),
+            Self::Mlp | Self::PaperMlp => Ok(Box::new(load_framed_mlp(self, mlp_path)?)),
         }
     }
 }
@@ -77,14 +77,20 @@ impl ClassifierKind {
 /// [`locate_mlp`] / [`crate::locate_paper_mlp`], else the compiled-in copy. The rules kind has no
 /// weights: it is read as [`ClassifierKind::Mlp`].
 pub fn load_fall_mlp(kind: ClassifierKind, path: Option<&std::path::Path>) -> Result<FallMlp, VisionError> {
+    load_framed_mlp(kind, path).map(|framed| framed.mlp)
+}
+
+/// The weights of an MLP kind with both verdict scores (the cut-person score read from the file's
+/// optional `cut_verdict_score_threshold`, see [`FramedMlp`]); found as [`load_fall_mlp`] finds them.
+pub fn load_framed_mlp(kind: ClassifierKind, path: Option<&std::path::Path>) -> Result<FramedMlp, VisionError> {
     let (found, embedded) = match kind {
         ClassifierKind::PaperMlp => (crate::locate::locate_paper_mlp(path), EMBEDDED_PAPER_MLP_JSON),
         ClassifierKind::Rules | ClassifierKind::Mlp => (locate_mlp(path), EMBEDDED_MLP_JSON),
     };
     match found {
-        Ok(p) => FallMlp::load(&p),
+        Ok(p) => FramedMlp::load(&p),
         // No weights on disk and none asked for by path: the compiled-in copy.
-        Err(VisionError::ModelNotFound { .. }) if path.is_none() => FallMlp::from_json(embedded),
+        Err(VisionError::ModelNotFound { .. }) if path.is_none() => FramedMlp::from_json(embedded),
         Err(e) => Err(e),
     }
 }
@@ -258,6 +264,8 @@ pub struct FramePoses {
     pub range_m: Option<(f64, f64)>,
     /// The frame was also searched turned by ±90° (see [`RotationFallback`]).
     pub rotated: bool,
+    /// The frame's size, pixels (width, height); a human view has the frame's size too.
+    pub frame_size_px: (u32, u32),
 }
 
 impl FramePoses {
@@ -276,9 +284,23 @@ impl FramePoses {
         }
     }
 
-    /// Judges every person with `classifier` (in the chosen view, see [`FramePoses::judged_persons`]).
+    /// Whether the frame's edge cuts each person ([`Person::is_cut_by_frame`]): in the frame's
+    /// pixels, or, in a human view, in the view's (same size) either. Same order as `persons`.
+    pub fn cut_by_frame(&self, judged: &[Person]) -> Vec<bool> {
+        let (w, h) = self.frame_size_px;
+        self.persons
+            .iter()
+            .zip(judged)
+            .map(|(p, seen)| p.is_cut_by_frame(w, h) || (self.view.is_some() && seen.is_cut_by_frame(w, h)))
+            .collect()
+    }
+
+    /// Judges every person with `classifier` (in the chosen view, see [`FramePoses::judged_persons`];
+    /// persons the frame's edge cuts through [`FallClassifier::classify_framed`]).
     pub fn judge(self, classifier: &dyn FallClassifier) -> FrameDetection {
-        let verdicts = self.judged_persons().iter().map(|p| classifier.classify(p)).collect();
+        let judged = self.judged_persons();
+        let cut = self.cut_by_frame(&judged);
+        let verdicts = judged.iter().zip(cut).map(|(p, c)| classifier.classify_framed(p, c)).collect();
         FrameDetection {
             persons: self.persons,
             verdicts,
@@ -424,6 +446,7 @@ impl FallDetector {
                 view_scores: Vec::new(),
                 range_m: None,
                 rotated: false,
+                frame_size_px: image.dimensions(),
             }),
             ViewPolicy::Human(human) => {
                 let range = human.range_for(scan, self.hfov_rad());
@@ -435,6 +458,7 @@ impl FallDetector {
                     view_scores: found.view_scores,
                     range_m: Some(range),
                     rotated: false,
+                    frame_size_px: image.dimensions(),
                 })
             }
         }
@@ -639,6 +663,45 @@ mod tests {
         assert_eq!(h.range_for(Some(&none), 1.0), (1.0, 4.0));
     }
 
+    /// A person lying along x at `x0`, detection score `score`.
+    fn lying(x0: f32, score: f32) -> Person {
+        let xs = [20.0, 18.0, 18.0, 16.0, 16.0, 40.0, 40.0, 60.0, 60.0, 80.0, 80.0, 100.0, 100.0, 130.0, 130.0, 160.0, 160.0];
+        let ys = [300.0, 295.0, 305.0, 292.0, 308.0, 290.0, 310.0, 288.0, 312.0, 288.0, 312.0, 292.0, 308.0, 293.0, 307.0, 294.0, 306.0];
+        let keypoints = std::array::from_fn(|i| omobot_core::Keypoint { x: x0 + xs[i], y: ys[i], score: 0.9 });
+        Person { bbox: BoxXyxy { x1: x0, y1: 280.0, x2: x0 + 170.0, y2: 320.0 }, score, keypoints }
+    }
+
+    fn poses_of(persons: Vec<Person>) -> FramePoses {
+        FramePoses { persons, view: None, view_scores: Vec::new(), range_m: None, rotated: false, frame_size_px: (640, 480) }
+    }
+
+    #[test]
+    fn persons_cut_by_the_frame_need_the_cut_verdict_score() {
+        let mut mlp = FramedMlp::from_json(EMBEDDED_MLP_JSON).unwrap();
+        mlp.mlp.verdict_score_threshold = 0.3;
+        mlp.cut_verdict_score_threshold = 0.5;
+        // Cut by the left edge, wholly in the frame, cut by the right edge.
+        let poses = poses_of(vec![lying(0.0, 0.45), lying(200.0, 0.45), lying(470.0, 0.45)]);
+        assert_eq!(poses.cut_by_frame(&poses.judged_persons()), vec![true, false, true]);
+        assert_eq!(poses.clone().judge(&mlp).verdicts, vec![Verdict::NotJudged, Verdict::Fallen, Verdict::NotJudged]);
+        // Sure enough of a cut person: judged; one score for both: today's verdicts.
+        let sure = poses_of(vec![lying(0.0, 0.6)]);
+        assert_eq!(sure.judge(&mlp).verdicts, vec![Verdict::Fallen]);
+        mlp.cut_verdict_score_threshold = 0.3;
+        assert_eq!(poses.judge(&mlp).verdicts, vec![Verdict::Fallen; 3]);
+    }
+
+    #[test]
+    fn the_default_mlp_asks_more_of_persons_cut_by_the_frame() {
+        // The committed settings: 0.4 for whole persons, 0.5 for cut ones (models/README.md).
+        let mlp = ClassifierKind::Mlp.load(None).unwrap();
+        let poses = poses_of(vec![lying(0.0, 0.45), lying(200.0, 0.45), lying(200.0, 0.35)]);
+        let verdicts = poses.judge(mlp.as_ref()).verdicts;
+        assert_eq!(verdicts, vec![Verdict::NotJudged, Verdict::Fallen, Verdict::NotJudged]);
+        let framed = FramedMlp::from_json(EMBEDDED_MLP_JSON).unwrap();
+        assert_eq!((framed.mlp.verdict_score_threshold, framed.cut_verdict_score()), (0.4, 0.5));
+    }
+
     #[test]
     fn persons_are_judged_in_the_chosen_view() {
         // Regression: the human view's persons were judged in the robot frame's pixels, so the
@@ -650,8 +713,14 @@ mod tests {
             keypoints: [omobot_core::Keypoint { x: 50.0, y: 100.0, score: 0.9 }; 17],
         };
         let view = ViewChoice { index: 0, distance_m: 2.0, pitch_rad: 0.5, homography: squash, best_score: 0.9 };
-        let poses =
-            FramePoses { persons: vec![p.clone()], view: Some(view), view_scores: vec![0.9], range_m: Some((1.0, 4.0)), rotated: false };
+        let poses = FramePoses {
+            persons: vec![p.clone()],
+            view: Some(view),
+            view_scores: vec![0.9],
+            range_m: Some((1.0, 4.0)),
+            rotated: false,
+            frame_size_px: (640, 480),
+        };
         let seen = poses.judged_persons();
         assert_eq!(seen[0].bbox.y2, 50.0);
         assert_eq!(seen[0].keypoints[3].y, 25.0);

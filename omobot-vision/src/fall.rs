@@ -48,8 +48,17 @@ impl Verdict {
 
 /// Anything that decides fall / not fall for a detected person.
 pub trait FallClassifier {
-    /// The verdict for one person.
+    /// The verdict for one person, taken as wholly in the frame.
     fn classify(&self, person: &Person) -> Verdict;
+
+    /// The verdict for one person whom the frame's edge may cut ([`Person::is_cut_by_frame`]):
+    /// a classifier may be stricter with cut persons, who show only part of the body (the
+    /// learned classifier asks them a higher detection score, [`crate::FramedMlp::cut_verdict_score_threshold`]).
+    /// By default the same as [`FallClassifier::classify`].
+    fn classify_framed(&self, person: &Person, cut_by_frame: bool) -> Verdict {
+        let _ = cut_by_frame;
+        self.classify(person)
+    }
 }
 
 /// The result of one side's rule.

@@ -1,8 +1,9 @@
-//! The learned fall classifier: a small multilayer perceptron on one of two input sets, with its
+//! The learned fall classifier: a small multilayer perceptron on one of three input sets, with its
 //! input normalisation and JSON weights file. The Omobot paper's network is 34-20-20-2 on the
 //! box-normalised keypoints ([`MlpInputs::BoxKeypoints`]); the committed default
 //! (`models/fall-mlp.json`) takes the posture features of [`crate::posture_features`]
-//! ([`MlpInputs::Posture`]), which hold on photos unlike its training set (see the README's results).
+//! ([`MlpInputs::Posture`]), which hold on photos unlike its training set (see the README's results);
+//! [`MlpInputs::PostureLimbs`] adds limb lengths, joint angles and region keypoint scores.
 //!
 //! # Box-normalised inputs
 //! For a person with box centre (c_x, c_y) and box size s = max(width, height) (1 px at least), each
@@ -26,7 +27,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::VisionError;
 use crate::fall::{FallClassifier, Verdict};
-use crate::posture::{POSTURE_INPUTS, posture_features};
+use crate::posture::{POSTURE_INPUTS, POSTURE_LIMB_INPUTS, posture_features, posture_limb_features};
 
 /// Number of box-normalised input features: (x, y) of the 17 keypoints.
 pub const MLP_INPUTS: usize = 2 * NUM_KEYPOINTS;
@@ -51,6 +52,9 @@ pub enum MlpInputs {
     BoxKeypoints,
     /// Torso-length posture features ([`crate::posture_features`]).
     Posture,
+    /// The posture features and the limb features: lengths, joint angles, region scores
+    /// ([`crate::posture_limb_features`]).
+    PostureLimbs,
 }
 
 impl MlpInputs {
@@ -59,6 +63,7 @@ impl MlpInputs {
         match self {
             Self::BoxKeypoints => MLP_INPUTS,
             Self::Posture => POSTURE_INPUTS,
+            Self::PostureLimbs => POSTURE_LIMB_INPUTS,
         }
     }
 
@@ -67,6 +72,7 @@ impl MlpInputs {
         match self {
             Self::BoxKeypoints => "box_keypoints",
             Self::Posture => "posture",
+            Self::PostureLimbs => "posture_limbs",
         }
     }
 
@@ -75,6 +81,7 @@ impl MlpInputs {
         match self {
             Self::BoxKeypoints => box_normalised_features(person, keypoint_score_threshold).to_vec(),
             Self::Posture => posture_features(person, keypoint_score_threshold).to_vec(),
+            Self::PostureLimbs => posture_limb_features(person, keypoint_score_threshold).to_vec(),
         }
     }
 }
@@ -118,7 +125,8 @@ pub struct FallMlp {
     pub inputs: MlpInputs,
     /// Minimum keypoint score for a keypoint to be used (others are set to the box centre).
     pub keypoint_score_threshold: f32,
-    /// Minimum person score for a verdict.
+    /// Minimum person score for a verdict (on a person wholly in the frame; see [`FramedMlp`] for
+    /// persons the frame's edge cuts).
     pub verdict_score_threshold: f32,
     /// Per-feature mean of the training features (before standardisation).
     pub feature_mean: Vec<f32>,
@@ -272,6 +280,93 @@ impl FallClassifier for FallMlp {
     }
 }
 
+/// The optional verdict settings of a weights file beyond [`FallMlp`]'s own.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+struct MlpExtraSettings {
+    #[serde(default)]
+    cut_verdict_score_threshold: Option<f32>,
+}
+
+/// The learned classifier with two verdict scores: [`FallMlp::verdict_score_threshold`] for
+/// persons wholly in the frame and a stricter one for persons the frame's edge cuts
+/// ([`Person::is_cut_by_frame`]), who show too little of the body to be judged from their
+/// posture when the detection is unsure. A weights file may hold the second as
+/// `cut_verdict_score_threshold` (files without it: the same as the whole-person score).
+#[derive(Debug, Clone, PartialEq)]
+pub struct FramedMlp {
+    /// The network and its whole-person settings.
+    pub mlp: FallMlp,
+    /// Minimum person score for a verdict on a cut person; the stricter of this and the
+    /// whole-person score applies.
+    pub cut_verdict_score_threshold: f32,
+}
+
+impl FramedMlp {
+    /// The network with the cut-person score equal to its whole-person score (today's verdicts).
+    pub fn new(mlp: FallMlp) -> Self {
+        let cut_verdict_score_threshold = mlp.verdict_score_threshold;
+        Self { mlp, cut_verdict_score_threshold }
+    }
+
+    /// Parses and validates a weights file's text, with its optional `cut_verdict_score_threshold`.
+    pub fn from_json(text: &str) -> Result<Self, VisionError> {
+        let mlp = FallMlp::from_json(text)?;
+        let extra: MlpExtraSettings = serde_json::from_str(text)?;
+        let framed = match extra.cut_verdict_score_threshold {
+            Some(t) => Self { mlp, cut_verdict_score_threshold: t },
+            None => Self::new(mlp),
+        };
+        framed.validate()?;
+        Ok(framed)
+    }
+
+    /// Reads and validates a weights file (see [`FallMlp::load`]).
+    pub fn load(path: &Path) -> Result<Self, VisionError> {
+        let text = omobot_core::read_bounded_text(path, omobot_core::MAX_CONFIG_FILE_BYTES)
+            .map_err(|source| VisionError::ClassifierRead { path: path.to_path_buf(), source })?;
+        Self::from_json(&text)
+    }
+
+    /// Writes the weights file (pretty JSON, [`FallMlp::save`]'s with `cut_verdict_score_threshold`).
+    pub fn save(&self, path: &Path) -> Result<(), VisionError> {
+        let mut value = serde_json::to_value(&self.mlp)?;
+        if let serde_json::Value::Object(fields) = &mut value {
+            fields.insert("cut_verdict_score_threshold".into(), serde_json::json!(self.cut_verdict_score_threshold));
+        }
+        let text = serde_json::to_string_pretty(&value)?;
+        omobot_core::write_whole(path, (text + "\n").as_bytes())
+            .map_err(|source| VisionError::ClassifierFile { path: path.to_path_buf(), source })
+    }
+
+    /// Checks the network ([`FallMlp::validate`]) and that the cut-person score is in [0, 1].
+    pub fn validate(&self) -> Result<(), VisionError> {
+        self.mlp.validate()?;
+        let t = self.cut_verdict_score_threshold;
+        if !(0.0..=1.0).contains(&t) {
+            return Err(VisionError::InvalidClassifier(format!("cut verdict score {t} is not in [0, 1]")));
+        }
+        Ok(())
+    }
+
+    /// The minimum person score for a verdict on a cut person: the stricter of the two scores.
+    pub fn cut_verdict_score(&self) -> f32 {
+        self.cut_verdict_score_threshold.max(self.mlp.verdict_score_threshold)
+    }
+}
+
+impl FallClassifier for FramedMlp {
+    fn classify(&self, person: &Person) -> Verdict {
+        self.mlp.classify(person)
+    }
+
+    fn classify_framed(&self, person: &Person, cut_by_frame: bool) -> Verdict {
+        if cut_by_frame && (person.score.is_nan() || person.score < self.cut_verdict_score()) {
+            return Verdict::NotJudged;
+        }
+        self.mlp.classify(person)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -318,6 +413,38 @@ mod tests {
     }
 
     #[test]
+    fn cut_persons_need_the_cut_verdict_score() {
+        let mut net = tiny();
+        net.verdict_score_threshold = 0.3;
+        let mut m = FramedMlp { mlp: net, cut_verdict_score_threshold: 0.6 };
+        let p = person(100.0, 0.45);
+        assert_eq!(m.classify(&p), Verdict::Fallen);
+        assert_eq!(m.classify_framed(&p, false), Verdict::Fallen);
+        assert_eq!(m.classify_framed(&p, true), Verdict::NotJudged);
+        assert_eq!(m.classify_framed(&person(100.0, 0.7), true), Verdict::Fallen);
+        assert_eq!(m.classify_framed(&person(0.0, 0.7), true), Verdict::NotFallen);
+        // Never laxer than the whole-person score.
+        m.cut_verdict_score_threshold = 0.1;
+        assert_eq!(m.cut_verdict_score(), 0.3);
+        m.cut_verdict_score_threshold = 1.5;
+        assert!(m.validate().is_err());
+        // Files without the field: the whole-person score; with it: read.
+        let text = serde_json::to_string(&m.mlp).unwrap();
+        let old = FramedMlp::from_json(&text).unwrap();
+        assert_eq!(old.cut_verdict_score_threshold, 0.3);
+        assert_eq!(old.classify_framed(&p, true), Verdict::Fallen);
+        let with = text.replacen('{', "{\"cut_verdict_score_threshold\":0.6,", 1);
+        assert_eq!(FramedMlp::from_json(&with).unwrap().cut_verdict_score_threshold, 0.6);
+        let bad = text.replacen('{', "{\"cut_verdict_score_threshold\":2.0,", 1);
+        assert!(FramedMlp::from_json(&bad).is_err());
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("m.json");
+        let m = FramedMlp { mlp: tiny(), cut_verdict_score_threshold: 0.7 };
+        m.save(&path).unwrap();
+        assert_eq!(FramedMlp::load(&path).unwrap(), m);
+    }
+
+    #[test]
     fn json_round_trip_and_validation() {
         let m = tiny();
         let text = serde_json::to_string(&m).unwrap();
@@ -338,6 +465,18 @@ mod tests {
         assert!(posture.validate().is_ok(), "34 posture inputs fit the same layers");
         posture.format = MLP_FORMAT_V1.into();
         assert!(posture.validate().is_err());
+        // Posture + limb inputs need a first layer of that width.
+        let mut limbs = m.clone();
+        limbs.inputs = MlpInputs::PostureLimbs;
+        assert!(limbs.validate().is_err(), "34-wide first layer for 59 inputs");
+        limbs.feature_mean = vec![0.0; POSTURE_LIMB_INPUTS];
+        limbs.feature_std = vec![1.0; POSTURE_LIMB_INPUTS];
+        limbs.layers[0].weights = vec![vec![0.0; POSTURE_LIMB_INPUTS]; 20];
+        assert!(limbs.validate().is_ok());
+        let text = serde_json::to_string(&limbs).unwrap();
+        assert!(text.contains("\"inputs\":\"posture_limbs\""));
+        assert_eq!(FallMlp::from_json(&text).unwrap(), limbs);
+        assert_eq!(limbs.architecture(), vec![POSTURE_LIMB_INPUTS, 20, 20, 2]);
         let mut wide = m.clone();
         wide.layers[0] = DenseLayer { weights: vec![vec![0.0; 34]; MAX_LAYER_WIDTH + 1], bias: vec![0.0; MAX_LAYER_WIDTH + 1] };
         assert!(wide.validate().is_err());

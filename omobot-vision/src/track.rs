@@ -4,7 +4,7 @@
 //! its id through up to [`TrackerConfig::max_missed_frames`] frames without a match; the number
 //! of tracks is bounded by [`TrackerConfig::max_tracks`].
 
-use omobot_core::BoxXyxy;
+use omobot_core::{BoxXyxy, greedy_matches};
 
 use crate::error::VisionError;
 
@@ -111,18 +111,7 @@ fn associate(tracks: &[Track], free_tracks: &[usize], boxes: &[(usize, BoxXyxy)]
             }
         }
     }
-    pairs.sort_by(|a, b| b.0.total_cmp(&a.0));
-    let mut used_t = Vec::new();
-    let mut used_d = Vec::new();
-    let mut out = Vec::new();
-    for (_, t, d) in pairs {
-        if !used_t.contains(&t) && !used_d.contains(&d) {
-            used_t.push(t);
-            used_d.push(d);
-            out.push((t, d));
-        }
-    }
-    out
+    greedy_matches(pairs)
 }
 
 impl Tracker {

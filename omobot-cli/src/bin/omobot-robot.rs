@@ -6,6 +6,11 @@
 //! service is [`omobot_patrol::RobotService`]; this maps the arguments, registers the signals and
 //! prints a line per round and what the stop left.
 //!
+//! On the hardware backend, `[hardware] camera_dir` names the camera: a folder a capture process
+//! writes into (the newest image is read), or a V4L2 device (`/dev/video0`), a video file or an
+//! `rtsp://` / `http://` stream, read through omobot-stream's capture (newest frame, reopened
+//! with backoff; OpenCV, the `opencv` feature).
+//!
 //! Exit status: 0 after a stop, 1 on an error, 2 after a stop that could save an alert nowhere.
 #![allow(clippy::print_stdout, clippy::print_stderr)]
 
@@ -20,10 +25,10 @@ use std::sync::Arc;
 
 use anyhow::Context;
 use clap::Parser;
-use omobot_patrol::{RobotService, ServiceError, ServiceEvent, ServiceReport};
+use omobot_patrol::{PatrolRunner, RobotService, RunnerBackend, RunnerConfig, ServiceError, ServiceEvent, ServiceReport};
 use signal_hook::consts::{SIGINT, SIGTERM};
 
-use crate::round_print::{print_deliveries, print_round};
+use crate::round_print::{print_deliveries, print_round, print_shutdown};
 use crate::sim_world::SimWorldArgs;
 
 /// The Omobot robot service: patrol rounds on a schedule and on request, until SIGTERM.
@@ -58,7 +63,10 @@ fn run(cli: Cli) -> anyhow::Result<ExitCode> {
     if let Some(out) = cli.out {
         config.service.out_dir = out;
     }
-    let service = RobotService::start(&config, world, images)?;
+    config.service.validate()?;
+    let runner = PatrolRunner::new(&config, config.service.runner_options(world, images))?;
+    plug_camera(&runner, &config)?;
+    let service = RobotService::new(runner, &config.service)?;
     let stop = service.stop_flag();
     for signal in [SIGTERM, SIGINT] {
         // The handlers only set the flag; a second signal while it is set exits at once.
@@ -75,6 +83,17 @@ fn run(cli: Cli) -> anyhow::Result<ExitCode> {
     };
     print_report(&report);
     Ok(if report.shutdown.unsaved.is_empty() { ExitCode::SUCCESS } else { ExitCode::from(2) })
+}
+
+/// On the hardware backend, opens the camera `[hardware] camera_dir` names when it is not a
+/// folder (the backend reads a folder itself) and plugs it into the backend.
+fn plug_camera(runner: &PatrolRunner, config: &RunnerConfig) -> anyhow::Result<()> {
+    let RunnerBackend::Hardware(hw) = runner.patrol().backend() else { return Ok(()) };
+    let camera = config.hardware.camera_dir.as_deref();
+    if omobot_stream::plug_robot_camera(hw, camera).context("opening the robot's camera ([hardware] camera_dir)")? {
+        println!("camera: {} through the capture", camera.map(|c| c.display().to_string()).unwrap_or_default());
+    }
+    Ok(())
 }
 
 fn print_event(event: ServiceEvent<'_>) {
@@ -95,16 +114,7 @@ fn print_report(report: &ServiceReport) {
     if let Some(e) = &report.brake_error {
         eprintln!("the final braking failed: {}", omobot_alert::error_chain(e));
     }
-    print_deliveries(&report.shutdown.events);
-    for (dir, id) in &report.shutdown.kept {
-        println!("alert {id} kept in {} (sent by the next run or `omobot alert flush`)", dir.display());
-    }
-    for id in &report.shutdown.in_flight {
-        println!("alert {id} was being sent at the stop (kept in the outbox)");
-    }
-    for alert in &report.shutdown.unsaved {
-        eprintln!("LOST: alert {} ({}) could be neither delivered nor written to any folder", alert.id, alert.kind.headline());
-    }
+    print_shutdown(&report.shutdown);
     let interrupted = report.interrupted_round.map_or(String::new(), |r| format!(", round {r} interrupted"));
     println!(
         "stopped after {} round(s) in {:.1} s{interrupted}; {} alert(s) kept in the outbox",
