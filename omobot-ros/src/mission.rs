@@ -31,15 +31,14 @@ use omobot_patrol::{
     Perception, PerceptionError, RobotBackend, RoundControl, RoundOutcome, RoundReport,
 };
 use omobot_vision::{FallDetector, FrameDetection};
-use roslibrust::ros1::Publisher;
 use tokio::sync::mpsc;
 
 use crate::bag::BagWriter;
 use crate::convert;
 use crate::error::RosError;
 use crate::localise::Localiser;
-use crate::msgs::{nav_msgs, sensor_msgs, std_msgs, tf2_msgs};
-use crate::node::{FallEvent, advertise, connect, frames, publish, publish_and_record, tf_message, topics};
+use crate::msgs::nav_msgs;
+use crate::node::{FallEvent, RobotPublishers, connect, frames, publish, publish_and_record, tf_message, topics};
 
 mod alerts;
 
@@ -300,17 +299,6 @@ impl<B: RobotBackend + Send + 'static> std::fmt::Debug for MissionNode<B> {
     }
 }
 
-/// The publishers of a mission node.
-struct Outputs {
-    map: Publisher<nav_msgs::OccupancyGrid>,
-    scan: Publisher<sensor_msgs::LaserScan>,
-    odom: Publisher<nav_msgs::Odometry>,
-    tf: Publisher<tf2_msgs::TFMessage>,
-    camera: Publisher<sensor_msgs::Image>,
-    annotated: Publisher<sensor_msgs::Image>,
-    events: Publisher<std_msgs::String>,
-}
-
 impl<B: RobotBackend + Send + 'static> MissionNode<B> {
     /// A node running the patrol over `landmarks` on `backend` with `mission`'s settings, from
     /// `start` (`T_map_robot`: the dock or home); with a detector the camera frames are judged
@@ -354,15 +342,7 @@ impl<B: RobotBackend + Send + 'static> MissionNode<B> {
         let (courier, route) = c.alerts.start(&c.out_dir, c.fallback_outbox.as_deref(), None).map_err(RosError::setup)?;
         let courier_alerts = CourierAlerts::new(courier.handle(), route);
         let nh = connect(&c.master_uri, &c.node_name).await?;
-        let out = Outputs {
-            map: advertise(&nh, topics::MAP, true).await?,
-            scan: advertise(&nh, topics::SCAN, false).await?,
-            odom: advertise(&nh, topics::ODOM, false).await?,
-            tf: advertise(&nh, topics::TF, false).await?,
-            camera: advertise(&nh, topics::CAMERA, false).await?,
-            annotated: advertise(&nh, topics::ANNOTATED, false).await?,
-            events: advertise(&nh, topics::EVENTS, false).await?,
-        };
+        let out = RobotPublishers::advertise(&nh).await?;
         let mut localiser =
             Localiser::new(self.start, MatcherConfig { lidar_offset_m: self.mission.safety.lidar_offset_m, ..MatcherConfig::default() });
         localiser.set_map(&self.map, &self.mission.costmap);
@@ -490,7 +470,7 @@ fn run_rounds<B: RobotBackend>(
 /// The publishing side of a run.
 struct Publishing<'a> {
     c: &'a MissionNodeConfig,
-    out: &'a Outputs,
+    out: &'a RobotPublishers,
     localiser: Localiser,
     lidar_offset_m: (f64, f64),
     map_msg: nav_msgs::OccupancyGrid,

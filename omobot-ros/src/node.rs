@@ -401,14 +401,36 @@ impl<B: RobotBackend> std::fmt::Debug for SimNode<B> {
     }
 }
 
+/// The publishers of a robot node (the `/cmd_vel` node and the mission node alike): the latched
+/// map, scans, odometry, TF, camera and annotated frames, events.
+pub(crate) struct RobotPublishers {
+    pub(crate) map: Publisher<nav_msgs::OccupancyGrid>,
+    pub(crate) scan: Publisher<sensor_msgs::LaserScan>,
+    pub(crate) odom: Publisher<nav_msgs::Odometry>,
+    pub(crate) tf: Publisher<tf2_msgs::TFMessage>,
+    pub(crate) camera: Publisher<sensor_msgs::Image>,
+    pub(crate) annotated: Publisher<sensor_msgs::Image>,
+    pub(crate) events: Publisher<std_msgs::String>,
+}
+
+impl RobotPublishers {
+    /// Advertises every topic of a robot node on `nh` (the map latched).
+    pub(crate) async fn advertise(nh: &NodeHandle) -> Result<Self, RosError> {
+        Ok(Self {
+            map: advertise(nh, topics::MAP, true).await?,
+            scan: advertise(nh, topics::SCAN, false).await?,
+            odom: advertise(nh, topics::ODOM, false).await?,
+            tf: advertise(nh, topics::TF, false).await?,
+            camera: advertise(nh, topics::CAMERA, false).await?,
+            annotated: advertise(nh, topics::ANNOTATED, false).await?,
+            events: advertise(nh, topics::EVENTS, false).await?,
+        })
+    }
+}
+
 /// The publishers of a [`SimNode`], and the bag it records to.
 struct Outputs {
-    scan: Publisher<sensor_msgs::LaserScan>,
-    odom: Publisher<nav_msgs::Odometry>,
-    tf: Publisher<tf2_msgs::TFMessage>,
-    camera: Publisher<sensor_msgs::Image>,
-    annotated: Publisher<sensor_msgs::Image>,
-    events: Publisher<std_msgs::String>,
+    publishers: RobotPublishers,
     bag: Option<BagWriter>,
 }
 
@@ -447,16 +469,8 @@ impl<B: RobotBackend> SimNode<B> {
             return Err(RosError::invalid("rate", format!("{} Hz (0 to 1000)", c.rate_hz)));
         }
         let nh = connect(&c.master_uri, &c.node_name).await?;
-        let map_pub = advertise::<nav_msgs::OccupancyGrid>(&nh, topics::MAP, true).await?;
-        let mut out = Outputs {
-            scan: advertise(&nh, topics::SCAN, false).await?,
-            odom: advertise(&nh, topics::ODOM, false).await?,
-            tf: advertise(&nh, topics::TF, false).await?,
-            camera: advertise(&nh, topics::CAMERA, false).await?,
-            annotated: advertise(&nh, topics::ANNOTATED, false).await?,
-            events: advertise(&nh, topics::EVENTS, false).await?,
-            bag: c.bag.as_deref().map(BagWriter::create).transpose()?,
-        };
+        let mut out =
+            Outputs { publishers: RobotPublishers::advertise(&nh).await?, bag: c.bag.as_deref().map(BagWriter::create).transpose()? };
         let (cmd_tx, cmd_rx) = watch::channel::<Option<(BodyTwist, tokio::time::Instant)>>(None);
         if c.cmd_vel {
             let mut sub = nh
@@ -471,9 +485,9 @@ impl<B: RobotBackend> SimNode<B> {
         }
         let t0_s = omobot_alert::now_unix_s();
         let map_msg = convert::grid_to_ros(&self.map, frames::MAP, t0_s);
-        publish_and_record(&mut out.bag, &map_pub, topics::MAP, t0_s, &map_msg).await?;
+        publish_and_record(&mut out.bag, &out.publishers.map, topics::MAP, t0_s, &map_msg).await?;
         let start = FallEvent::round("round_start", t0_s);
-        publish_and_record(&mut out.bag, &out.events, topics::EVENTS, t0_s, &start.to_msg()?).await?;
+        publish_and_record(&mut out.bag, &out.publishers.events, topics::EVENTS, t0_s, &start.to_msg()?).await?;
         on_event(&start);
 
         let dt_s = 1.0 / c.rate_hz;
@@ -502,7 +516,7 @@ impl<B: RobotBackend> SimNode<B> {
             publish_state(&c, &mut out, &odom, &measured, t_s).await?;
             if let Some(scan) = self.backend.scan().map_err(RosError::Backend)? {
                 let msg = convert::scan_to_ros(&scan, frames::LASER, t_s, dt_s);
-                publish_and_record(&mut out.bag, &out.scan, topics::SCAN, t_s, &msg).await?;
+                publish_and_record(&mut out.bag, &out.publishers.scan, topics::SCAN, t_s, &msg).await?;
                 summary.scans += 1;
                 if let Some(frame) = self.backend.capture().map_err(RosError::Backend)? {
                     summary.frames += 1;
@@ -517,24 +531,24 @@ impl<B: RobotBackend> SimNode<B> {
                     };
                     // The frame's pixels move into the message.
                     let msg = convert::rgb_into_image(frame.image, frames::CAMERA, t_s);
-                    publish_and_record(&mut out.bag, &out.camera, topics::CAMERA, t_s, &msg).await?;
+                    publish_and_record(&mut out.bag, &out.publishers.camera, topics::CAMERA, t_s, &msg).await?;
                     if let Some((detection, picture)) = judged {
                         let mut event = FallEvent::of_detection(&detection, frames::CAMERA, t_s);
                         event.pose = Some([odom.x_m, odom.y_m, odom.theta_rad]);
                         if detection.verdict() == Some(true) {
                             summary.falls += 1;
                         }
-                        publish_and_record(&mut out.bag, &out.events, topics::EVENTS, t_s, &event.to_msg()?).await?;
+                        publish_and_record(&mut out.bag, &out.publishers.events, topics::EVENTS, t_s, &event.to_msg()?).await?;
                         on_event(&event);
                         let msg = convert::rgb_into_image(picture, frames::CAMERA, t_s);
-                        publish_and_record(&mut out.bag, &out.annotated, topics::ANNOTATED, t_s, &msg).await?;
+                        publish_and_record(&mut out.bag, &out.publishers.annotated, topics::ANNOTATED, t_s, &msg).await?;
                     }
                 }
             }
         }
         let t_end = t0_s + (self.backend.time_s() - began);
         let end = FallEvent::round("round_end", t_end);
-        publish_and_record(&mut out.bag, &out.events, topics::EVENTS, t_end, &end.to_msg()?).await?;
+        publish_and_record(&mut out.bag, &out.publishers.events, topics::EVENTS, t_end, &end.to_msg()?).await?;
         on_event(&end);
         summary.odom = odom;
         if let Some(bag) = out.bag.take() {
@@ -547,9 +561,9 @@ impl<B: RobotBackend> SimNode<B> {
 /// Publishes the odometry and the transforms `map` → `odom` → `base_link` → `laser`, `camera`.
 async fn publish_state(c: &SimNodeConfig, out: &mut Outputs, odom: &Pose2, measured: &BodyTwist, t_s: f64) -> Result<(), RosError> {
     let msg = convert::odometry(odom, measured, frames::ODOM, frames::BASE, t_s);
-    publish_and_record(&mut out.bag, &out.odom, topics::ODOM, t_s, &msg).await?;
+    publish_and_record(&mut out.bag, &out.publishers.odom, topics::ODOM, t_s, &msg).await?;
     let tf = tf_message(&c.start, odom, c.laser_offset_m, c.camera_offset_m, t_s);
-    publish_and_record(&mut out.bag, &out.tf, topics::TF, t_s, &tf).await
+    publish_and_record(&mut out.bag, &out.publishers.tf, topics::TF, t_s, &tf).await
 }
 
 /// The transforms `map` → `odom` (`map_odom`), `odom` → `base_link` (`odom`), `base_link` →
