@@ -10,7 +10,7 @@ use indicatif::ProgressBar;
 use omobot_core::{LaserScan, ViewpointConfig, VirtualPitch};
 use omobot_vision::{
     AimSearch, BackendChoice, ClassifierKind, DecodeParams, DetectConfig, FallClassifier, FallDetector, FallRules, FrameDetection,
-    HumanView, Pov, Prefetch, RotationFallback, SearchKind, Verdict, ViewCriterion, ViewPolicy, ViewSearch, annotate, load_framed_mlp,
+    HumanView, Pov, Prefetch, RotationFallback, SearchKind, Verdict, ViewCriterion, ViewPolicy, ViewSearch, annotate, load_fall_mlp,
     save_png,
 };
 use serde::Serialize;
@@ -191,12 +191,12 @@ pub fn run(args: DetectArgs) -> anyhow::Result<ExitCode> {
             })
         }
         kind => {
-            let mut framed = load_framed_mlp(kind, args.mlp.as_deref())?;
-            let mlp = &mut framed.mlp;
+            let mut mlp = load_fall_mlp(kind, args.mlp.as_deref())?;
+            // The cut-person score as the file has it (before --verdict-score changes the other).
+            mlp.cut_verdict_score_threshold = Some(args.cut_verdict_score.unwrap_or(mlp.cut_verdict_score()));
             mlp.keypoint_score_threshold = args.keypoint_score.unwrap_or(mlp.keypoint_score_threshold);
             mlp.verdict_score_threshold = args.verdict_score.unwrap_or(mlp.verdict_score_threshold);
-            framed.cut_verdict_score_threshold = args.cut_verdict_score.unwrap_or(framed.cut_verdict_score_threshold);
-            Box::new(framed)
+            Box::new(mlp)
         }
     };
     let camera = args.camera.as_deref().map(load_camera).transpose()?;

@@ -10,7 +10,7 @@ use anyhow::Context;
 use clap::Args;
 use omobot_eval::Dataset;
 use omobot_eval::{FallTrainingPlan, TrainConfig, train_fall_mlp, worker_count};
-use omobot_vision::{FramedMlp, MlpInputs, Pov, ViewPolicy, locate_model};
+use omobot_vision::{MlpInputs, Pov, ViewPolicy, locate_model};
 
 use crate::cli_args::{DatasetArgs, PoseArgs, dedup};
 use crate::progress::BarProgress;
@@ -153,10 +153,9 @@ pub fn run(args: TrainMlpArgs) -> anyhow::Result<ExitCode> {
     if let Some(dir) = args.out.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     }
-    match args.cut_verdict_score {
-        Some(cut) => FramedMlp { mlp: t.mlp, cut_verdict_score_threshold: cut }.save(&args.out)?,
-        None => t.mlp.save(&args.out)?,
-    }
+    let mut mlp = t.mlp;
+    mlp.cut_verdict_score_threshold = args.cut_verdict_score;
+    mlp.save(&args.out)?;
     println!("wrote {}", args.out.display());
     Ok(ExitCode::SUCCESS)
 }

@@ -12,7 +12,7 @@ use anyhow::Context;
 #[cfg(not(feature = "opencv"))]
 use anyhow::bail;
 use clap::Args;
-use omobot_alert::{Courier, CourierConfig, SinkSpec, default_sink_factory};
+use omobot_patrol::AlertSection;
 use omobot_stream::{CaptureConfig, CourierAlerts, FrameMode, Outputs, ReconnectPolicy, SaveFrames, SourceSpec, WatchConfig};
 use omobot_vision::{FallConfirmConfig, TrackerConfig};
 
@@ -139,16 +139,9 @@ pub fn run(args: WatchArgs) -> anyhow::Result<ExitCode> {
     let courier = if args.no_alerts {
         None
     } else {
-        let mut to = args.alert_to.clone();
-        if to.is_empty() {
-            to.push("responder@localhost".into());
-        }
-        let mut route = SinkSpec::eml(to, &args.out.join("alerts"));
-        route.smtp_url = args.smtp_url.clone();
-        route.validate().context("--alert-to / --smtp-url")?;
-        let mut courier_config = CourierConfig::new(&args.out.join("outbox"));
-        courier_config.default_route = Some(route.clone());
-        let courier = Courier::start(courier_config, default_sink_factory()).context("starting the alert sender")?;
+        // The route and outbox `omobot patrol` uses (no fallback folder but the default).
+        let section = AlertSection { to: args.alert_to.clone(), smtp_url: args.smtp_url.clone() };
+        let (courier, route) = section.start(&args.out, None, None).context("--alert-to / --smtp-url / starting the alert sender")?;
         Some((courier, route))
     };
     let video_fps = args.video_fps.unwrap_or(if matches!(source, SourceSpec::Folder { .. }) { args.folder_fps } else { 25.0 });

@@ -379,6 +379,7 @@ pub fn train_mlp(train: &[TrainingExample], val: &[TrainingExample], config: &Tr
         inputs: config.inputs,
         keypoint_score_threshold: config.keypoint_score_threshold,
         verdict_score_threshold: config.verdict_score_threshold,
+        cut_verdict_score_threshold: None,
         feature_mean: mean.iter().map(|&v| v as f32).collect(),
         feature_std: std.iter().map(|&v| v as f32).collect(),
         layers,

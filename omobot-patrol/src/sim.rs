@@ -271,11 +271,6 @@ impl SimBackend {
         &self.config.camera
     }
 
-    /// The camera's position ahead of `base_link`, metres.
-    pub fn camera_offset_m(&self) -> f64 {
-        self.config.camera_offset_m
-    }
-
     /// The camera's pose on the map (position and heading) for the robot at `pose`.
     fn camera_pose(&self, pose: &Pose2) -> Pose2 {
         let (s, c) = pose.theta_rad.sin_cos();
@@ -412,8 +407,8 @@ impl SimBackend {
     }
 
     fn in_view(&self, pose: &Pose2) -> Option<(usize, f64)> {
-        let (s, c) = pose.theta_rad.sin_cos();
-        let cam = (pose.x_m + c * self.config.camera_offset_m, pose.y_m + s * self.config.camera_offset_m);
+        let cam = self.camera_pose(pose);
+        let cam = (cam.x_m, cam.y_m);
         let half = self.config.camera.hfov_rad() / 2.0;
         let mut best: Option<(usize, f64)> = None;
         for (k, p) in self.world.people.iter().enumerate() {

@@ -6,41 +6,16 @@
 
 mod common;
 
-use std::path::PathBuf;
 use std::time::Duration;
 
 use omobot_ros::{DetectorNode, DetectorNodeConfig, FallEvent};
 use omobot_vision::FallDetector;
 
-/// The shared data folder: $OMOBOT_DATA, else `../shared/data` beside the checkout.
-fn data_dir() -> PathBuf {
-    std::env::var_os("OMOBOT_DATA").map(PathBuf::from).unwrap_or_else(|| common::root().join("../shared/data"))
-}
-
-/// The first photo of the fall dataset's validation split named `fall…` that the detector itself
-/// judges fallen (at most 20 tried): the ROS path must then give the same verdict.
-fn fall_photo(detector: &mut FallDetector) -> PathBuf {
-    let dir = data_dir().join("falls/kaggle/fall_dataset/images/val");
-    let mut photos: Vec<PathBuf> = std::fs::read_dir(&dir)
-        .unwrap_or_else(|e| panic!("{}: {e} (set OMOBOT_DATA)", dir.display()))
-        .map(|e| e.unwrap().path())
-        .filter(|p| p.file_name().and_then(|n| n.to_str()).is_some_and(|n| n.starts_with("fall") && n.ends_with(".jpg")))
-        .collect();
-    photos.sort();
-    for photo in photos.into_iter().take(20) {
-        let image = omobot_vision::load_rgb(&photo).unwrap();
-        if detector.detect(&image, None).unwrap().verdict() == Some(true) {
-            return photo;
-        }
-    }
-    panic!("none of the first 20 fall photos is judged fallen");
-}
-
 /// Runs the detector node on `topic` while `pub_image.py` publishes; returns the event rospy
 /// received and the events the node reported.
 fn round_trip(compressed: bool) -> (serde_json::Value, Vec<FallEvent>) {
     let mut detector = FallDetector::builder().build().unwrap();
-    let photo = fall_photo(&mut detector);
+    let photo = common::fall_photo(&mut detector);
     let core = common::RosCore::start();
     let dir = tempfile::tempdir().unwrap();
     let topic = if compressed { "/other_robot/camera/image_raw/compressed" } else { "/other_robot/camera/image_raw" };

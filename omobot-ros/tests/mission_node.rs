@@ -13,8 +13,6 @@
 mod common;
 #[path = "../../omobot-alert/tests/support/mod.rs"]
 mod smtp;
-#[path = "../../tests/common/mod.rs"]
-mod workspace;
 
 use std::io::{BufRead, BufReader, Lines};
 use std::process::{Child, ChildStdout, Stdio};
@@ -158,8 +156,8 @@ fn a_fall_alert_is_kept_in_the_outbox_and_delivered_before_its_event_is_publishe
     if !common::ros_tools() {
         return;
     }
-    let Some(data) = workspace::data_dir() else {
-        workspace::require(false, "the shared data folder (fall photos)");
+    let Some(data) = common::workspace::data_dir() else {
+        common::workspace::require(false, "the shared data folder (fall photos)");
         return;
     };
     // The built-in home with its resident fallen in the living room, real fall photos (as

@@ -5,15 +5,10 @@
 
 mod common;
 
-use std::path::PathBuf;
 use std::time::Duration;
 
 use omobot_drive::Pose2;
 use omobot_vision::FallDetector;
-
-fn data_dir() -> PathBuf {
-    std::env::var_os("OMOBOT_DATA").map(PathBuf::from).unwrap_or_else(|| common::root().join("../shared/data"))
-}
 
 #[test]
 fn a_bag_written_by_rosbag_is_replayed() {
@@ -21,18 +16,7 @@ fn a_bag_written_by_rosbag_is_replayed() {
         return;
     }
     let mut detector = FallDetector::builder().build().unwrap();
-    let dir = data_dir().join("falls/kaggle/fall_dataset/images/val");
-    let mut photos: Vec<PathBuf> = std::fs::read_dir(&dir)
-        .unwrap_or_else(|e| panic!("{}: {e} (set OMOBOT_DATA)", dir.display()))
-        .map(|e| e.unwrap().path())
-        .filter(|p| p.file_name().and_then(|n| n.to_str()).is_some_and(|n| n.starts_with("fall") && n.ends_with(".jpg")))
-        .collect();
-    photos.sort();
-    let photo = photos
-        .into_iter()
-        .take(20)
-        .find(|p| detector.detect(&omobot_vision::load_rgb(p).unwrap(), None).unwrap().verdict() == Some(true))
-        .expect("a fall photo judged fallen");
+    let photo = common::fall_photo(&mut detector);
     let image = omobot_vision::load_rgb(&photo).unwrap();
     let tmp = tempfile::tempdir().unwrap();
     let raw = tmp.path().join("photo.rgb");

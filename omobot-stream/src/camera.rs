@@ -54,24 +54,30 @@ impl CaptureCamera {
 /// images come; the rate only spaces a folder's existing images).
 const FOLDER_FPS: f64 = 10.0;
 
+impl CaptureCamera {
+    /// Starts a fresh capture on the same source (the capture itself backs off between opens).
+    fn restart(&mut self) -> Result<(), BackendError> {
+        self.capture = Capture::start(self.spec.opener(FOLDER_FPS), &self.spec.to_string(), self.config)
+            .map_err(|e| BackendError::Device { device: self.spec.to_string(), source: std::io::Error::other(e) })?;
+        Ok(())
+    }
+}
+
 impl CameraSource for CaptureCamera {
     fn latest_frame(&mut self) -> Result<Option<omobot_patrol::Frame>, BackendError> {
-        let device = || self.spec.to_string();
         match self.capture.poll_latest() {
             Ok(Some(frame)) => Ok(Some(omobot_patrol::Frame { image: frame.image, source: None })),
             Ok(None) if self.capture.is_finished() && self.spec.reconnects() => {
-                // A live source that ended: start reading it again (the capture backs off).
-                self.capture = Capture::start(self.spec.opener(FOLDER_FPS), &device(), self.config)
-                    .map_err(|e| BackendError::Device { device: device(), source: std::io::Error::other(e) })?;
+                // A live source that ended: start reading it again.
+                self.restart()?;
                 Ok(None)
             }
             Ok(None) => Ok(None),
             Err(e) => {
-                let error = BackendError::Device { device: device(), source: std::io::Error::other(e) };
+                let error = BackendError::Device { device: self.spec.to_string(), source: std::io::Error::other(e) };
                 if self.spec.reconnects() {
                     // Reported once; the next frame is looked for on a fresh capture.
-                    self.capture = Capture::start(self.spec.opener(FOLDER_FPS), &device(), self.config)
-                        .map_err(|e| BackendError::Device { device: device(), source: std::io::Error::other(e) })?;
+                    self.restart()?;
                 }
                 Err(error)
             }
@@ -101,12 +107,14 @@ pub fn is_camera_folder(text: &str) -> bool {
 /// [`omobot_patrol::CameraSlot`]. Returns whether a capture was plugged in. The one place the
 /// robot service and the ROS node open the robot's camera.
 pub fn plug_robot_camera(backend: &HardwareBackend, camera: Option<&Path>) -> Result<bool, StreamError> {
-    let Some(spec) = camera.map(|p| p.to_string_lossy()) else { return Ok(false) };
-    if is_camera_folder(&spec) {
-        return Ok(false);
+    let Some(text) = camera.map(|p| p.to_string_lossy()) else { return Ok(false) };
+    match SourceSpec::parse(&text, true) {
+        SourceSpec::Folder { .. } => Ok(false),
+        spec => {
+            backend.camera_slot().replace(Some(Box::new(CaptureCamera::open(spec)?)));
+            Ok(true)
+        }
     }
-    backend.camera_slot().replace(Some(robot_camera(&spec)?));
-    Ok(true)
 }
 
 #[cfg(test)]

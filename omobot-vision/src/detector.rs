@@ -29,7 +29,7 @@ use crate::backend::BackendChoice;
 use crate::error::VisionError;
 use crate::estimator::{DetectConfig, PoseEstimator, ViewChoice, ViewSearch};
 use crate::fall::{FallClassifier, FallRules, Verdict};
-use crate::fall_mlp::{EMBEDDED_MLP_JSON, EMBEDDED_PAPER_MLP_JSON, FallMlp, FramedMlp};
+use crate::fall_mlp::{EMBEDDED_MLP_JSON, EMBEDDED_PAPER_MLP_JSON, FallMlp};
 use crate::locate::{locate_mlp, locate_model};
 use crate::rotation::{QuarterTurn, RotationFallback, merge_rotated, rotate_frame, unrotate_person};
 use crate::scores::{ViewCriterion, best_score};
@@ -68,29 +68,23 @@ impl ClassifierKind {
     pub fn load(self, mlp_path: Option<&std::path::Path>) -> Result<Box<dyn FallClassifier + Send + Sync>, VisionError> {
         match self {
             Self::Rules => Ok(Box::new(FallRules::default())),
-            Self::Mlp | Self::PaperMlp => Ok(Box::new(load_framed_mlp(self, mlp_path)?)),
+            Self::Mlp | Self::PaperMlp => Ok(Box::new(load_fall_mlp(self, mlp_path)?)),
         }
     }
 }
 
-/// The weights of an MLP kind: `path` when given, else the committed file found by
-/// [`locate_mlp`] / [`crate::locate_paper_mlp`], else the compiled-in copy. The rules kind has no
-/// weights: it is read as [`ClassifierKind::Mlp`].
+/// The weights of an MLP kind (with both verdict scores): `path` when given, else the committed
+/// file found by [`locate_mlp`] / [`crate::locate_paper_mlp`], else the compiled-in copy. The
+/// rules kind has no weights: it is read as [`ClassifierKind::Mlp`].
 pub fn load_fall_mlp(kind: ClassifierKind, path: Option<&std::path::Path>) -> Result<FallMlp, VisionError> {
-    load_framed_mlp(kind, path).map(|framed| framed.mlp)
-}
-
-/// The weights of an MLP kind with both verdict scores (the cut-person score read from the file's
-/// optional `cut_verdict_score_threshold`, see [`FramedMlp`]); found as [`load_fall_mlp`] finds them.
-pub fn load_framed_mlp(kind: ClassifierKind, path: Option<&std::path::Path>) -> Result<FramedMlp, VisionError> {
     let (found, embedded) = match kind {
         ClassifierKind::PaperMlp => (crate::locate::locate_paper_mlp(path), EMBEDDED_PAPER_MLP_JSON),
         ClassifierKind::Rules | ClassifierKind::Mlp => (locate_mlp(path), EMBEDDED_MLP_JSON),
     };
     match found {
-        Ok(p) => FramedMlp::load(&p),
+        Ok(p) => FallMlp::load(&p),
         // No weights on disk and none asked for by path: the compiled-in copy.
-        Err(VisionError::ModelNotFound { .. }) if path.is_none() => FramedMlp::from_json(embedded),
+        Err(VisionError::ModelNotFound { .. }) if path.is_none() => FallMlp::from_json(embedded),
         Err(e) => Err(e),
     }
 }
@@ -677,9 +671,9 @@ mod tests {
 
     #[test]
     fn persons_cut_by_the_frame_need_the_cut_verdict_score() {
-        let mut mlp = FramedMlp::from_json(EMBEDDED_MLP_JSON).unwrap();
-        mlp.mlp.verdict_score_threshold = 0.3;
-        mlp.cut_verdict_score_threshold = 0.5;
+        let mut mlp = FallMlp::from_json(EMBEDDED_MLP_JSON).unwrap();
+        mlp.verdict_score_threshold = 0.3;
+        mlp.cut_verdict_score_threshold = Some(0.5);
         // Cut by the left edge, wholly in the frame, cut by the right edge.
         let poses = poses_of(vec![lying(0.0, 0.45), lying(200.0, 0.45), lying(470.0, 0.45)]);
         assert_eq!(poses.cut_by_frame(&poses.judged_persons()), vec![true, false, true]);
@@ -687,7 +681,7 @@ mod tests {
         // Sure enough of a cut person: judged; one score for both: today's verdicts.
         let sure = poses_of(vec![lying(0.0, 0.6)]);
         assert_eq!(sure.judge(&mlp).verdicts, vec![Verdict::Fallen]);
-        mlp.cut_verdict_score_threshold = 0.3;
+        mlp.cut_verdict_score_threshold = Some(0.3);
         assert_eq!(poses.judge(&mlp).verdicts, vec![Verdict::Fallen; 3]);
     }
 
@@ -698,8 +692,8 @@ mod tests {
         let poses = poses_of(vec![lying(0.0, 0.45), lying(200.0, 0.45), lying(200.0, 0.35)]);
         let verdicts = poses.judge(mlp.as_ref()).verdicts;
         assert_eq!(verdicts, vec![Verdict::NotJudged, Verdict::Fallen, Verdict::NotJudged]);
-        let framed = FramedMlp::from_json(EMBEDDED_MLP_JSON).unwrap();
-        assert_eq!((framed.mlp.verdict_score_threshold, framed.cut_verdict_score()), (0.4, 0.5));
+        let committed = FallMlp::from_json(EMBEDDED_MLP_JSON).unwrap();
+        assert_eq!((committed.verdict_score_threshold, committed.cut_verdict_score()), (0.4, 0.5));
     }
 
     #[test]

@@ -53,7 +53,7 @@ pub trait FallClassifier {
 
     /// The verdict for one person whom the frame's edge may cut ([`Person::is_cut_by_frame`]):
     /// a classifier may be stricter with cut persons, who show only part of the body (the
-    /// learned classifier asks them a higher detection score, [`crate::FramedMlp::cut_verdict_score_threshold`]).
+    /// learned classifier asks them a higher detection score, [`crate::FallMlp::cut_verdict_score_threshold`]).
     /// By default the same as [`FallClassifier::classify`].
     fn classify_framed(&self, person: &Person, cut_by_frame: bool) -> Verdict {
         let _ = cut_by_frame;

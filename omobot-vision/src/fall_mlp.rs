@@ -125,9 +125,15 @@ pub struct FallMlp {
     pub inputs: MlpInputs,
     /// Minimum keypoint score for a keypoint to be used (others are set to the box centre).
     pub keypoint_score_threshold: f32,
-    /// Minimum person score for a verdict (on a person wholly in the frame; see [`FramedMlp`] for
-    /// persons the frame's edge cuts).
+    /// Minimum person score for a verdict (on a person wholly in the frame; see
+    /// `cut_verdict_score_threshold` for persons the frame's edge cuts).
     pub verdict_score_threshold: f32,
+    /// Minimum person score for a verdict on a person the frame's edge cuts
+    /// ([`Person::is_cut_by_frame`]), who shows too little of the body to be judged from the
+    /// posture when the detection is unsure; the stricter of this and `verdict_score_threshold`
+    /// applies (`None`, files without it: the whole-person score).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cut_verdict_score_threshold: Option<f32>,
     /// Per-feature mean of the training features (before standardisation).
     pub feature_mean: Vec<f32>,
     /// Per-feature standard deviation of the training features (before standardisation).
@@ -188,6 +194,11 @@ impl FallMlp {
         }
         if self.feature_std.iter().any(|s| !(s.is_finite() && *s > 0.0)) || self.feature_mean.iter().any(|m| !m.is_finite()) {
             return bad("feature_mean must be finite and feature_std finite and positive".into());
+        }
+        if let Some(t) = self.cut_verdict_score_threshold
+            && !(0.0..=1.0).contains(&t)
+        {
+            return bad(format!("cut verdict score {t} is not in [0, 1]"));
         }
         if self.layers.is_empty() || self.layers.len() > MAX_HIDDEN_LAYERS + 1 {
             return bad(format!("{} layers; 1..={} expected", self.layers.len(), MAX_HIDDEN_LAYERS + 1));
@@ -271,6 +282,13 @@ impl FallMlp {
     }
 }
 
+impl FallMlp {
+    /// The minimum person score for a verdict on a cut person: the stricter of the two scores.
+    pub fn cut_verdict_score(&self) -> f32 {
+        self.cut_verdict_score_threshold.unwrap_or(self.verdict_score_threshold).max(self.verdict_score_threshold)
+    }
+}
+
 impl FallClassifier for FallMlp {
     fn classify(&self, person: &Person) -> Verdict {
         if person.score.is_nan() || person.score < self.verdict_score_threshold {
@@ -278,92 +296,12 @@ impl FallClassifier for FallMlp {
         }
         if self.fall_probability(person) > 0.5 { Verdict::Fallen } else { Verdict::NotFallen }
     }
-}
-
-/// The optional verdict settings of a weights file beyond [`FallMlp`]'s own.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
-struct MlpExtraSettings {
-    #[serde(default)]
-    cut_verdict_score_threshold: Option<f32>,
-}
-
-/// The learned classifier with two verdict scores: [`FallMlp::verdict_score_threshold`] for
-/// persons wholly in the frame and a stricter one for persons the frame's edge cuts
-/// ([`Person::is_cut_by_frame`]), who show too little of the body to be judged from their
-/// posture when the detection is unsure. A weights file may hold the second as
-/// `cut_verdict_score_threshold` (files without it: the same as the whole-person score).
-#[derive(Debug, Clone, PartialEq)]
-pub struct FramedMlp {
-    /// The network and its whole-person settings.
-    pub mlp: FallMlp,
-    /// Minimum person score for a verdict on a cut person; the stricter of this and the
-    /// whole-person score applies.
-    pub cut_verdict_score_threshold: f32,
-}
-
-impl FramedMlp {
-    /// The network with the cut-person score equal to its whole-person score (today's verdicts).
-    pub fn new(mlp: FallMlp) -> Self {
-        let cut_verdict_score_threshold = mlp.verdict_score_threshold;
-        Self { mlp, cut_verdict_score_threshold }
-    }
-
-    /// Parses and validates a weights file's text, with its optional `cut_verdict_score_threshold`.
-    pub fn from_json(text: &str) -> Result<Self, VisionError> {
-        let mlp = FallMlp::from_json(text)?;
-        let extra: MlpExtraSettings = serde_json::from_str(text)?;
-        let framed = match extra.cut_verdict_score_threshold {
-            Some(t) => Self { mlp, cut_verdict_score_threshold: t },
-            None => Self::new(mlp),
-        };
-        framed.validate()?;
-        Ok(framed)
-    }
-
-    /// Reads and validates a weights file (see [`FallMlp::load`]).
-    pub fn load(path: &Path) -> Result<Self, VisionError> {
-        let text = omobot_core::read_bounded_text(path, omobot_core::MAX_CONFIG_FILE_BYTES)
-            .map_err(|source| VisionError::ClassifierRead { path: path.to_path_buf(), source })?;
-        Self::from_json(&text)
-    }
-
-    /// Writes the weights file (pretty JSON, [`FallMlp::save`]'s with `cut_verdict_score_threshold`).
-    pub fn save(&self, path: &Path) -> Result<(), VisionError> {
-        let mut value = serde_json::to_value(&self.mlp)?;
-        if let serde_json::Value::Object(fields) = &mut value {
-            fields.insert("cut_verdict_score_threshold".into(), serde_json::json!(self.cut_verdict_score_threshold));
-        }
-        let text = serde_json::to_string_pretty(&value)?;
-        omobot_core::write_whole(path, (text + "\n").as_bytes())
-            .map_err(|source| VisionError::ClassifierFile { path: path.to_path_buf(), source })
-    }
-
-    /// Checks the network ([`FallMlp::validate`]) and that the cut-person score is in [0, 1].
-    pub fn validate(&self) -> Result<(), VisionError> {
-        self.mlp.validate()?;
-        let t = self.cut_verdict_score_threshold;
-        if !(0.0..=1.0).contains(&t) {
-            return Err(VisionError::InvalidClassifier(format!("cut verdict score {t} is not in [0, 1]")));
-        }
-        Ok(())
-    }
-
-    /// The minimum person score for a verdict on a cut person: the stricter of the two scores.
-    pub fn cut_verdict_score(&self) -> f32 {
-        self.cut_verdict_score_threshold.max(self.mlp.verdict_score_threshold)
-    }
-}
-
-impl FallClassifier for FramedMlp {
-    fn classify(&self, person: &Person) -> Verdict {
-        self.mlp.classify(person)
-    }
 
     fn classify_framed(&self, person: &Person, cut_by_frame: bool) -> Verdict {
         if cut_by_frame && (person.score.is_nan() || person.score < self.cut_verdict_score()) {
             return Verdict::NotJudged;
         }
-        self.mlp.classify(person)
+        self.classify(person)
     }
 }
 
@@ -386,6 +324,7 @@ mod tests {
             inputs: MlpInputs::BoxKeypoints,
             keypoint_score_threshold: 0.5,
             verdict_score_threshold: 0.5,
+            cut_verdict_score_threshold: None,
             feature_mean: vec![0.0; 34],
             feature_std: vec![1.0; 34],
             layers: vec![l1, l2, l3],
@@ -414,9 +353,9 @@ mod tests {
 
     #[test]
     fn cut_persons_need_the_cut_verdict_score() {
-        let mut net = tiny();
-        net.verdict_score_threshold = 0.3;
-        let mut m = FramedMlp { mlp: net, cut_verdict_score_threshold: 0.6 };
+        let mut m = tiny();
+        m.verdict_score_threshold = 0.3;
+        m.cut_verdict_score_threshold = Some(0.6);
         let p = person(100.0, 0.45);
         assert_eq!(m.classify(&p), Verdict::Fallen);
         assert_eq!(m.classify_framed(&p, false), Verdict::Fallen);
@@ -424,24 +363,26 @@ mod tests {
         assert_eq!(m.classify_framed(&person(100.0, 0.7), true), Verdict::Fallen);
         assert_eq!(m.classify_framed(&person(0.0, 0.7), true), Verdict::NotFallen);
         // Never laxer than the whole-person score.
-        m.cut_verdict_score_threshold = 0.1;
+        m.cut_verdict_score_threshold = Some(0.1);
         assert_eq!(m.cut_verdict_score(), 0.3);
-        m.cut_verdict_score_threshold = 1.5;
+        m.cut_verdict_score_threshold = Some(1.5);
         assert!(m.validate().is_err());
         // Files without the field: the whole-person score; with it: read.
-        let text = serde_json::to_string(&m.mlp).unwrap();
-        let old = FramedMlp::from_json(&text).unwrap();
-        assert_eq!(old.cut_verdict_score_threshold, 0.3);
+        m.cut_verdict_score_threshold = None;
+        let text = serde_json::to_string(&m).unwrap();
+        assert!(!text.contains("cut_verdict_score_threshold"), "{text}");
+        let old = FallMlp::from_json(&text).unwrap();
+        assert_eq!(old.cut_verdict_score(), 0.3);
         assert_eq!(old.classify_framed(&p, true), Verdict::Fallen);
         let with = text.replacen('{', "{\"cut_verdict_score_threshold\":0.6,", 1);
-        assert_eq!(FramedMlp::from_json(&with).unwrap().cut_verdict_score_threshold, 0.6);
+        assert_eq!(FallMlp::from_json(&with).unwrap().cut_verdict_score_threshold, Some(0.6));
         let bad = text.replacen('{', "{\"cut_verdict_score_threshold\":2.0,", 1);
-        assert!(FramedMlp::from_json(&bad).is_err());
+        assert!(FallMlp::from_json(&bad).is_err());
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("m.json");
-        let m = FramedMlp { mlp: tiny(), cut_verdict_score_threshold: 0.7 };
+        let m = FallMlp { cut_verdict_score_threshold: Some(0.7), ..tiny() };
         m.save(&path).unwrap();
-        assert_eq!(FramedMlp::load(&path).unwrap(), m);
+        assert_eq!(FallMlp::load(&path).unwrap(), m);
     }
 
     #[test]

@@ -31,15 +31,15 @@ pub use backend::{BackendChoice, GraphOptimization, InputSpec, MAX_MODEL_BYTES, 
 pub use decode::{DecodeParams, decode_predictions, nms};
 pub use detector::{
     AimSearch, ClassifierKind, FallDetector, FallDetectorBuilder, FrameDetection, FramePoses, HumanView, MAX_VIEWS, Pov, ViewPolicy,
-    load_fall_mlp, load_framed_mlp, person_in_view,
+    load_fall_mlp, person_in_view,
 };
 pub use error::{Cause, DecodeError, VisionError};
 pub use estimator::{DetectConfig, INPUT_STRIDE, LetterboxMode, PoseEstimator, SearchKind, ViewChoice, ViewDetection, ViewSearch};
 pub use fall::{FallClassifier, FallDecision, FallRules, SideCheck, Verdict};
 pub use fall_confirm::{ConfirmedFall, FallConfirmConfig, FallConfirmer, MAX_CONFIRM_WINDOW};
 pub use fall_mlp::{
-    DenseLayer, EMBEDDED_MLP_JSON, EMBEDDED_PAPER_MLP_JSON, FallMlp, FramedMlp, MAX_HIDDEN_LAYERS, MAX_LAYER_WIDTH, MLP_ARCHITECTURE,
-    MLP_FORMAT, MLP_FORMAT_V1, MLP_INPUTS, MlpInputs, box_normalised_features,
+    DenseLayer, EMBEDDED_MLP_JSON, EMBEDDED_PAPER_MLP_JSON, FallMlp, MAX_HIDDEN_LAYERS, MAX_LAYER_WIDTH, MLP_ARCHITECTURE, MLP_FORMAT,
+    MLP_FORMAT_V1, MLP_INPUTS, MlpInputs, box_normalised_features,
 };
 pub use image_io::{MAX_IMAGE_BYTES, MAX_IMAGE_PIXELS, decode_rgb, image_files, is_image_file, load_rgb, read_image_file};
 pub use locate::{

@@ -6,7 +6,8 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::VisionError;
 use crate::view_scorer::{
-    FEATURE_AGREEMENT, FEATURE_BEST_SCORE, FEATURE_KEYPOINT_MEAN, VIEW_FEATURE_COUNT, ViewScorer, best_person, view_features,
+    FEATURE_AGREEMENT, FEATURE_BEST_SCORE, FEATURE_KEYPOINT_MEAN, VIEW_FEATURE_COUNT, ViewScorer, best_person, view_agreement,
+    view_features,
 };
 
 /// The highest detection score among `persons` (0 without persons).
@@ -85,7 +86,16 @@ impl ViewCriterion {
     pub fn rank(self, per_view: &[Vec<Person>], views: &[ViewSample]) -> Result<Vec<f32>, VisionError> {
         Ok(match self {
             Self::BestScore | Self::Keypoints => per_view.iter().map(|p| self.score(p)).collect(),
-            Self::Agreement => self.rank_features(&view_features(per_view, views), None),
+            // Only the score and the agreement count here: not every view feature (this runs on
+            // every search), the same values as `rank_features` takes from them.
+            Self::Agreement => {
+                let finite = |v: f32| if v.is_finite() { v } else { 0.0 };
+                per_view
+                    .iter()
+                    .zip(view_agreement(per_view))
+                    .map(|(persons, agree)| best_person(persons).map_or(0.0, |b| finite(b.score) * finite(agree.unwrap_or(0.0))))
+                    .collect()
+            }
             Self::Learned => self.rank_features(&view_features(per_view, views), Some(ViewScorer::default_scorer()?)),
         })
     }

@@ -10,17 +10,36 @@ use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
+/// The workspace's test helpers (data folder, CI requirements).
+#[path = "../../../tests/common/mod.rs"]
+pub mod workspace;
+
 /// The system Python that has rospy and rosbag (Debian's python3, not a venv's).
 pub const PYTHON: &str = "/usr/bin/python3";
 
-/// The workspace root.
-pub fn root() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).parent().unwrap().to_path_buf()
-}
+#[allow(unused_imports)] // not every test binary needs it
+pub use workspace::root;
 
 /// A Python helper of `tests/py`.
 pub fn script(name: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/py").join(name)
+}
+
+/// The first photo of the Kaggle fall dataset's validation split named `fall…` that `detector`
+/// itself judges fallen (at most 20 tried): the ROS path must then give the same verdict.
+pub fn fall_photo(detector: &mut omobot_vision::FallDetector) -> PathBuf {
+    let dir = workspace::data_dir().expect("the shared data folder (set OMOBOT_DATA)").join("falls/kaggle/fall_dataset/images/val");
+    let mut photos: Vec<PathBuf> = std::fs::read_dir(&dir)
+        .unwrap_or_else(|e| panic!("{}: {e} (set OMOBOT_DATA)", dir.display()))
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.file_name().and_then(|n| n.to_str()).is_some_and(|n| n.starts_with("fall") && n.ends_with(".jpg")))
+        .collect();
+    photos.sort();
+    photos
+        .into_iter()
+        .take(20)
+        .find(|p| detector.detect(&omobot_vision::load_rgb(p).unwrap(), None).unwrap().verdict() == Some(true))
+        .expect("none of the first 20 fall photos is judged fallen")
 }
 
 /// Whether the ROS tools are here: in CI (CI=true) their absence fails the test; elsewhere the
