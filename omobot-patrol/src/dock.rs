@@ -14,7 +14,6 @@ use crate::mission::MissionError;
 use crate::navigator::{NavOutcome, Navigator};
 use crate::robot::Robot;
 use crate::round_log::RoundLog;
-use crate::safety::SafetyConfig;
 
 /// How the robot gets onto its dock: the navigator alone, or a final approach after it.
 pub(crate) struct Docking<'a> {
@@ -22,10 +21,6 @@ pub(crate) struct Docking<'a> {
     pub(crate) approach: Option<&'a mut (dyn DockApproach + 'static)>,
     /// The camera's calibration, for the approach.
     pub(crate) camera: Option<&'a PinholeCamera>,
-    /// The LiDAR safety stop the approach drives under.
-    pub(crate) safety: &'a SafetyConfig,
-    /// The mission's control period, seconds.
-    pub(crate) dt_s: f64,
 }
 
 /// The dock pose backed off `distance_m` along its heading (the robot in front of it, facing it).
@@ -53,7 +48,7 @@ fn drive_onto_dock<B: RobotBackend>(
     let Some(approach) = docking.approach.as_deref_mut() else { return Ok(None) };
     let t0 = robot.time_s();
     log.event(t0, format!("at the standoff {:.2} m in front of the dock: final approach", approach.start_distance_m()));
-    let mut plant = RobotPlant { robot, log, camera: docking.camera, safety: docking.safety, dt_s: docking.dt_s };
+    let mut plant = RobotPlant { robot, log, camera: docking.camera };
     let outcome = match approach.approach(&mut plant) {
         Ok(o) => o,
         Err(ApproachError::Backend(e)) => return Err(MissionError::Backend(e)),

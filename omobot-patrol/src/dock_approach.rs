@@ -15,7 +15,6 @@ use omobot_drive::BodyTwist;
 use crate::backend::{BackendError, Frame, RobotBackend};
 use crate::robot::Robot;
 use crate::round_log::RoundLog;
-use crate::safety::{SafetyConfig, SafetyVerdict, check};
 use crate::sim::SimBackend;
 
 /// What the robot offers a final approach.
@@ -106,8 +105,6 @@ pub(crate) struct RobotPlant<'a, B> {
     pub(crate) robot: &'a mut Robot<B>,
     pub(crate) log: &'a mut RoundLog,
     pub(crate) camera: Option<&'a PinholeCamera>,
-    pub(crate) safety: &'a SafetyConfig,
-    pub(crate) dt_s: f64,
 }
 
 impl<B: RobotBackend> DockPlant for RobotPlant<'_, B> {
@@ -116,16 +113,15 @@ impl<B: RobotBackend> DockPlant for RobotPlant<'_, B> {
     }
 
     fn control_period_s(&self) -> f64 {
-        self.dt_s
+        self.robot.dt_s()
     }
 
     fn drive(&mut self, twist: &BodyTwist, dt_s: f64) -> Result<usize, BackendError> {
-        let periods = (dt_s / self.dt_s).round().max(1.0) as usize;
+        let periods = (dt_s / self.robot.dt_s()).round().max(1.0) as usize;
         let still = twist.vx_m_s == 0.0 && twist.vy_m_s == 0.0 && twist.wz_rad_s == 0.0;
         let mut held = 0;
         for _ in 0..periods {
-            // Without a fresh scan (a LiDAR dropout) the robot does not move blind.
-            let clear = still || self.robot.last_scan().is_some_and(|s| check(s, twist, self.safety) == SafetyVerdict::Clear);
+            let clear = still || self.robot.may_drive(twist);
             if clear {
                 self.robot.tick(twist, self.log)?;
             } else {

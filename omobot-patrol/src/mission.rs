@@ -291,8 +291,7 @@ impl<B: RobotBackend> Patrol<B> {
         robot.backend().set_phase(RoundPhase::Docking);
         // The final approach needs the dock (its marker); a home is driven to.
         let approach = self.dock_approach.as_deref_mut().filter(|_| self.landmarks.dock.is_some());
-        let mut docking =
-            Docking { approach, camera: self.config.camera.as_ref(), safety: &self.config.safety, dt_s: self.config.control.dt_s };
+        let mut docking = Docking { approach, camera: self.config.camera.as_ref() };
         let stranded = if aborted {
             log.event(robot.time_s(), format!("battery {:.2} V below {go_dock_below_v:.2} V: going to the dock", robot.voltage_v()));
             dock_and_charge(robot, navigator, log, dock, &self.config.dock, &mut docking)?

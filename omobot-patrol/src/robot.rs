@@ -176,6 +176,17 @@ impl<B: RobotBackend> Robot<B> {
         self.settle(self.motion.settle_s, log)
     }
 
+    /// Whether the robot may drive `twist` now: its last scan shows the way clear. Without a
+    /// fresh scan (a LiDAR dropout) the robot does not move blind.
+    pub(crate) fn may_drive(&self, twist: &BodyTwist) -> bool {
+        self.last_scan().is_some_and(|s| check(s, twist, &self.safety) == SafetyVerdict::Clear)
+    }
+
+    /// The control period, seconds.
+    pub(crate) fn dt_s(&self) -> f64 {
+        self.control.dt_s
+    }
+
     /// Drives a short straight move in the robot frame while the safety stop allows it; `false`
     /// when the safety stop cut it short.
     pub(crate) fn nudge(&mut self, dx_m: f64, dy_m: f64, log: &mut RoundLog) -> Result<bool, BackendError> {
@@ -188,8 +199,7 @@ impl<B: RobotBackend> Robot<B> {
         let start = self.pose;
         let limit = self.backend.time_s() + d / speed * self.motion.nudge_timeout_factor + self.motion.nudge_timeout_extra_s;
         while self.pose.distance_m(&start) < d && self.backend.time_s() < limit {
-            // Without a fresh scan (a LiDAR dropout) the robot does not move blind.
-            if self.last_scan().is_none_or(|s| check(s, &twist, &self.safety) != SafetyVerdict::Clear) {
+            if !self.may_drive(&twist) {
                 self.settle(self.motion.settle_s, log)?;
                 return Ok(false);
             }
