@@ -6,7 +6,7 @@
 mod common;
 
 use omobot::core::{PinholeCamera, ViewpointConfig, sample_views};
-use omobot::vision::{BackendChoice, DetectConfig, PoseEstimator, ViewCriterion, ViewSearch, load_rgb};
+use omobot::vision::{BackendChoice, DetectConfig, PoseEstimator, ViewCriterion, ViewScorer, ViewSearch, load_rgb};
 
 fn estimator() -> Option<PoseEstimator> {
     let backend = if omobot::vision::find_onnxruntime().is_ok() {
@@ -65,9 +65,11 @@ fn every_criterion_ranks_the_views_each_view_run_finds() {
     let views = sample_views(&cam, &cam, &ViewpointConfig::default(), 1.0, 4.0, 5).unwrap();
     let per_view = est.detect_each_view(&img, &views, 640).unwrap();
     assert_eq!(per_view.len(), 5);
+    let scorer = ViewScorer::load_default(None).unwrap();
+    assert!(ViewCriterion::Learned.rank(&per_view, &views, None).is_err(), "the learned criterion needs its scorer");
     for criterion in [ViewCriterion::BestScore, ViewCriterion::Keypoints, ViewCriterion::Agreement, ViewCriterion::Learned] {
-        let ranks = criterion.rank(&per_view, &views).unwrap();
-        let found = est.detect_views_by(&img, &views, ViewSearch::Exhaustive, criterion).unwrap();
+        let ranks = criterion.rank(&per_view, &views, Some(&scorer)).unwrap();
+        let found = est.detect_views_by(&img, &views, ViewSearch::Exhaustive, criterion, Some(&scorer)).unwrap();
         // The exhaustive search ranks exactly what running each view gives, and keeps the top view.
         for (a, b) in ranks.iter().zip(&found.view_scores) {
             assert!((a - b).abs() < 1e-3, "{}: {ranks:?} vs {:?}", criterion.name(), found.view_scores);

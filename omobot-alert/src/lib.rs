@@ -7,6 +7,7 @@
 
 mod alert;
 mod courier;
+mod live;
 mod message;
 mod outbox;
 mod sink;
@@ -17,6 +18,7 @@ pub use courier::{
     Courier, CourierConfig, CourierError, CourierEvent, CourierHandle, MAX_MEMORY_ALERTS, MAX_PARALLEL_DELIVERIES, Raised, ShutdownReport,
     SinkFactory, Store, default_fallback_dir, default_sink_factory, deliver_pending, flush_routed,
 };
+pub use live::CourierAlerts;
 pub use message::{body, build as build_email, format_time, image_mime, now_unix_s, subject};
 pub use outbox::{
     DueAlerts, Enqueued, FlushReport, MAX_ALERT_IMAGE_BYTES, MAX_OUTBOX_ENTRIES, Outbox, OutboxError, Pending, RetryPolicy, error_chain,

@@ -13,6 +13,7 @@
 //! - Camera frame: OpenCV optical (x right, y down, z forward); robot frame x forward, y left, z up.
 
 use nalgebra::{Isometry3, Matrix3, Rotation3, Translation3, UnitQuaternion, Vector3};
+use omobot_drive::Pose2;
 
 /// The predefined ArUco dictionaries the detector can be configured with (a subset of OpenCV's).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -170,6 +171,19 @@ impl CameraMount {
         let rotation = UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(r));
         Isometry3::from_parts(Translation3::new(self.forward_m, self.left_m, self.height_m), rotation)
     }
+
+    /// The marker as this camera sees it, `T_camera_marker`, with the robot at `t_world_robot`
+    /// (planar) and the marker at `t_world_marker`, both in one frame `world` (the dock's, the
+    /// map's).
+    pub fn t_camera_marker(&self, t_world_robot: &Pose2, t_world_marker: &Isometry3<f64>) -> Isometry3<f64> {
+        (planar_isometry(t_world_robot) * self.t_robot_camera()).inverse() * t_world_marker
+    }
+}
+
+/// A planar pose as the 3-D transform it stands for: on the floor (z = 0), turned about z by its
+/// heading; e.g. `T_dock_robot` from the robot's [`Pose2`] in the dock frame.
+pub fn planar_isometry(pose: &Pose2) -> Isometry3<f64> {
+    Isometry3::from_parts(Translation3::new(pose.x_m, pose.y_m, 0.0), UnitQuaternion::from_euler_angles(0.0, 0.0, pose.theta_rad))
 }
 
 #[cfg(test)]
@@ -180,7 +194,7 @@ mod tests {
     #[test]
     fn docked_camera_sees_the_marker_straight_ahead() {
         let marker = DockMarker::default();
-        let t_camera_marker = CameraMount::default().t_robot_camera().inverse() * marker.t_dock_marker;
+        let t_camera_marker = CameraMount::default().t_camera_marker(&Pose2::default(), &marker.t_dock_marker);
         let p = t_camera_marker.translation.vector;
         assert_relative_eq!(p, Vector3::new(0.0, 0.0, 0.25), epsilon = 1e-12);
         // The marker's z points back at the camera, its y up (camera −y), its x right (camera x).
@@ -188,6 +202,19 @@ mod tests {
         assert_relative_eq!(r * Vector3::z(), -Vector3::z(), epsilon = 1e-12);
         assert_relative_eq!(r * Vector3::y(), -Vector3::y(), epsilon = 1e-12);
         assert_relative_eq!(r * Vector3::x(), Vector3::x(), epsilon = 1e-12);
+    }
+
+    #[test]
+    fn planar_poses_turn_about_z_on_the_floor() {
+        let t = planar_isometry(&Pose2::new(1.0, -2.0, std::f64::consts::FRAC_PI_2));
+        assert_relative_eq!(t.translation.vector, Vector3::new(1.0, -2.0, 0.0), epsilon = 1e-12);
+        assert_relative_eq!(t.rotation * Vector3::x(), Vector3::y(), epsilon = 1e-12);
+        assert_relative_eq!(t.rotation * Vector3::z(), Vector3::z(), epsilon = 1e-12);
+        // Seen from 0.25 m further back and 0.1 m to the left, the docked view's marker is
+        // 0.25 m deeper and 0.1 m to the camera's right (its +x).
+        let marker = DockMarker::default();
+        let t = CameraMount::default().t_camera_marker(&Pose2::new(-0.25, 0.1, 0.0), &marker.t_dock_marker);
+        assert_relative_eq!(t.translation.vector, Vector3::new(0.1, 0.0, 0.5), epsilon = 1e-12);
     }
 
     #[test]

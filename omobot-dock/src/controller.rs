@@ -155,6 +155,13 @@ impl Default for DockControllerConfig {
     }
 }
 
+impl DockControllerConfig {
+    /// This tuning for the docked pose of `marker` (its `t_marker_dock`).
+    pub fn with_marker(self, marker: &crate::DockMarker) -> Self {
+        Self { t_marker_dock: marker.t_marker_dock(), ..self }
+    }
+}
+
 /// The phase the controller is in.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum DockPhase {
@@ -577,17 +584,12 @@ fn goal_to_robot(heading_rad: f64, v_along: f64, v_left: f64) -> (f64, f64) {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::{CameraMount, DockMarker};
-    use nalgebra::{Translation3, UnitQuaternion};
+    use crate::{CameraMount, DockMarker, planar_isometry};
     use omobot_drive::Pose2;
-
-    fn t_dock_robot(p: &Pose2) -> Isometry3<f64> {
-        Isometry3::from_parts(Translation3::new(p.x_m, p.y_m, 0.0), UnitQuaternion::from_euler_angles(0.0, 0.0, p.theta_rad))
-    }
 
     /// The marker as an ideal camera with the Omobot's field of view would see it, or `None`.
     fn observe(p: &Pose2, marker: &DockMarker) -> Option<Isometry3<f64>> {
-        let t_robot_marker = t_dock_robot(p).inverse() * marker.t_dock_marker;
+        let t_robot_marker = planar_isometry(p).inverse() * marker.t_dock_marker;
         let t_camera_marker = CameraMount::default().t_robot_camera().inverse() * t_robot_marker;
         let m = t_camera_marker.translation.vector;
         let half_fov = omobot_core::OMOBOT_CAMERA_HFOV_RAD / 2.0 - 0.05;
@@ -630,6 +632,14 @@ mod tests {
         let e = GoalError::from_marker(&observe(&p, &marker).unwrap(), &marker.t_marker_dock()).unwrap();
         assert!((e.to_go_m - 0.3).abs() < 1e-12 && (e.lateral_m - 0.05).abs() < 1e-12 && (e.heading_rad + 0.1).abs() < 1e-12);
         assert!(e.bearing_rad < 0.0, "the marker is to the robot's right");
+    }
+
+    #[test]
+    fn the_docked_pose_comes_from_the_marker() {
+        let marker = DockMarker { t_dock_marker: DockMarker::on_wall(0.5, 0.1, 0.2), ..DockMarker::default() };
+        let config = DockControllerConfig::default().with_marker(&marker);
+        assert_eq!(config.t_marker_dock, marker.t_marker_dock());
+        assert_eq!(config.approach_speed_m_s, DockControllerConfig::default().approach_speed_m_s);
     }
 
     #[test]

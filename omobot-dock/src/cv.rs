@@ -3,6 +3,7 @@
 use image::RgbImage;
 use nalgebra::{Isometry3, Rotation3, Translation3, UnitQuaternion, Vector3};
 use omobot_core::PinholeCamera;
+use opencv::boxed_ref::BoxedRef;
 use opencv::core::{Mat, Vec3b};
 use opencv::prelude::*;
 
@@ -19,12 +20,17 @@ pub(crate) fn dist_coeffs(camera: &PinholeCamera) -> opencv::Result<Mat> {
     Mat::from_slice(&camera.distortion.coefficients)?.try_clone()
 }
 
-/// An RGB image as an owned 8-bit three-channel `Mat` (still RGB order).
-pub(crate) fn rgb_mat(image: &RgbImage) -> opencv::Result<Mat> {
+/// An RGB image as an 8-bit three-channel `Mat` over its pixels (no copy; still RGB order).
+pub(crate) fn rgb_view(image: &RgbImage) -> opencv::Result<BoxedRef<'_, Mat>> {
     let (w, h) = image.dimensions();
     let rows = i32::try_from(h).unwrap_or(i32::MAX);
     let cols = i32::try_from(w).unwrap_or(i32::MAX);
-    Mat::new_rows_cols_with_bytes::<Vec3b>(rows, cols, image.as_raw())?.try_clone()
+    Mat::new_rows_cols_with_bytes::<Vec3b>(rows, cols, image.as_raw())
+}
+
+/// An RGB image as an owned 8-bit three-channel `Mat` (a copy, to draw into; still RGB order).
+pub(crate) fn rgb_mat(image: &RgbImage) -> opencv::Result<Mat> {
+    rgb_view(image)?.try_clone()
 }
 
 /// An 8-bit three-channel `Mat` as an RGB image (channel order kept); `None` if it is not one.

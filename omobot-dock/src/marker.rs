@@ -8,7 +8,7 @@ use nalgebra::Isometry3;
 use omobot_core::PinholeCamera;
 use opencv::aruco;
 use opencv::calib3d;
-use opencv::core::{Mat, Point2d, Point2f, Point3d, Ptr, Rect, Vector};
+use opencv::core::{Mat, Point2d, Point2f, Point3d, Ptr, Rect, ToInputArray, Vector};
 use opencv::imgproc;
 use opencv::prelude::*;
 
@@ -158,9 +158,8 @@ impl MarkerDetector {
 
     /// Every marker with the dock's id in the frame, largest first.
     pub fn detect_all(&self, frame: &RgbImage) -> Result<Vec<MarkerDetection>, DetectError> {
-        self.check_size(frame)?;
-        let rgb = cv::rgb_mat(frame).map_err(cv_err("frame"))?;
-        self.detect_in(&rgb, None)
+        let grey = self.grey(frame)?;
+        self.detect_in(&grey, None)
     }
 
     /// The dock's marker, looked for first in a region around `near` (the corners of the last
@@ -168,15 +167,25 @@ impl MarkerDetector {
     /// there, in the whole frame. Finds what [`MarkerDetector::detect`] finds, in a fraction of
     /// the time while the marker is tracked.
     pub fn detect_near(&self, frame: &RgbImage, near: Option<&[[f64; 2]; 4]>) -> Result<Option<MarkerDetection>, DetectError> {
-        self.check_size(frame)?;
-        let rgb = cv::rgb_mat(frame).map_err(cv_err("frame"))?;
+        let grey = self.grey(frame)?;
         if let Some(rect) = near.and_then(|c| self.region_around(c)) {
-            let roi = Mat::roi(&rgb, rect).and_then(|r| r.try_clone()).map_err(cv_err("region"))?;
-            if let Some(d) = self.detect_in(&roi, Some(rect))?.into_iter().next() {
+            // A view of the region (OpenCV's detection starts from its own copy of it).
+            let region = Mat::roi(&grey, rect).map_err(cv_err("region"))?;
+            if let Some(d) = self.detect_in(&region, Some(rect))?.into_iter().next() {
                 return Ok(Some(d));
             }
         }
-        Ok(self.detect_in(&rgb, None)?.into_iter().next())
+        Ok(self.detect_in(&grey, None)?.into_iter().next())
+    }
+
+    /// The frame (checked against the camera's size) in grey, converted once from a view of its
+    /// pixels.
+    fn grey(&self, frame: &RgbImage) -> Result<Mat, DetectError> {
+        self.check_size(frame)?;
+        let rgb = cv::rgb_view(frame).map_err(cv_err("frame"))?;
+        let mut grey = Mat::default();
+        imgproc::cvt_color_def(&rgb, &mut grey, imgproc::COLOR_RGB2GRAY).map_err(cv_err("grey conversion"))?;
+        Ok(grey)
     }
 
     /// The search region around previous corners, inside the frame; `None` if it would not be
@@ -212,21 +221,19 @@ impl MarkerDetector {
         Ok(())
     }
 
-    /// The dock's markers in `rgb` (the whole frame, or the region `offset` of it), largest first.
-    fn detect_in(&self, rgb: &Mat, offset: Option<Rect>) -> Result<Vec<MarkerDetection>, DetectError> {
-        let mut gray = Mat::default();
-        imgproc::cvt_color_def(rgb, &mut gray, imgproc::COLOR_RGB2GRAY).map_err(cv_err("grey conversion"))?;
+    /// The dock's markers in `grey` (the whole frame, or the region `offset` of it), largest first.
+    fn detect_in(&self, grey: &impl ToInputArray, offset: Option<Rect>) -> Result<Vec<MarkerDetection>, DetectError> {
         let mut corners: Vector<Vector<Point2f>> = Vector::new();
         let mut ids: Vector<i32> = Vector::new();
         let mut rejected: Vector<Vector<Point2f>> = Vector::new();
-        aruco::detect_markers(&gray, &self.dictionary, &mut corners, &mut ids, &self.parameters, &mut rejected)
+        aruco::detect_markers(grey, &self.dictionary, &mut corners, &mut ids, &self.parameters, &mut rejected)
             .map_err(cv_err("detectMarkers"))?;
+        let (dx, dy) = offset.map_or((0.0, 0.0), |r| (r.x as f32, r.y as f32));
         let mut found = Vec::new();
         for (id, quad) in ids.iter().zip(corners.iter()) {
             if id != self.marker.id || quad.len() != 4 {
                 continue;
             }
-            let (dx, dy) = offset.map_or((0.0, 0.0), |r| (r.x as f32, r.y as f32));
             let quad: Vector<Point2f> = quad.iter().map(|p| Point2f::new(p.x + dx, p.y + dy)).collect();
             if let Some(d) = self.pose(id, &quad)? {
                 found.push(d);

@@ -9,17 +9,18 @@
 use std::sync::Arc;
 
 use image::{Rgb, RgbImage};
-use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion};
+use nalgebra::{Isometry3, Point3};
 use omobot_core::PinholeCamera;
 use omobot_drive::{BodyTwist, MecanumGeometry, Pose2, WheelMotorModels};
 use omobot_patrol::{
     ApproachEnd, ApproachError, ApproachOutcome, DockApproach, DockApproachFactory, DockPlant, SceneCamera, SceneError, SimBackend,
 };
 
-use crate::config::{CameraMount, DockMarker};
+use crate::config::{CameraMount, DockMarker, planar_isometry};
 use crate::controller::{DockController, DockControllerConfig, DockOutcome};
-use crate::marker::{DetectorSettings, MarkerDetection, MarkerDetector};
-use crate::render::{MarkerRenderer, Nuisance, background_for};
+use crate::marker::{DetectorSettings, MarkerDetector};
+use crate::render::{MarkerRenderer, Nuisance, background_for, scaled_to_width};
+use crate::tracker::MarkerTracker;
 
 /// Tuning of the patrol's final approach.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -104,8 +105,8 @@ fn drive_frame(
     Ok(())
 }
 
-/// A detection older than this many frames is not searched around any more.
-const TRACK_FRAMES: usize = 3;
+/// A detection's corners are searched around in this many frames after it.
+const TRACK_WINDOW_FRAMES: usize = 4;
 
 /// The ArUco final approach as the patrol runs it (see the module docs).
 pub struct MarkerApproach {
@@ -147,30 +148,26 @@ impl DockApproach for MarkerApproach {
 
     fn approach(&mut self, plant: &mut dyn DockPlant) -> Result<ApproachOutcome, ApproachError> {
         let c = self.config;
-        let mut controller = DockController::new(DockControllerConfig { t_marker_dock: c.marker.t_marker_dock(), ..c.controller });
+        let mut controller = DockController::new(c.controller.with_marker(&c.marker));
         let t_robot_camera = c.mount.t_robot_camera();
         let frame_dt_s = 1.0 / c.frame_rate_hz.clamp(0.5, 100.0);
-        let (mut frames, mut frames_seen) = (0, 0);
-        let mut last: Option<(usize, MarkerDetection)> = None;
+        let mut tracker = MarkerTracker::new(TRACK_WINDOW_FRAMES);
         let mut carry = 0.0;
         let outcome = loop {
             let seen = match plant.capture()? {
                 Some(frame) => {
                     let (w, h) = frame.image.dimensions();
-                    let near = last.as_ref().filter(|(k, _)| frames - k <= TRACK_FRAMES).map(|(_, d)| d.corners_px);
                     let detector = self.detector_for(w, h, plant.camera())?;
-                    detector
-                        .detect_near(&frame.image, near.as_ref())
+                    tracker
+                        .track(detector, &frame.image)
                         .map_err(|e| ApproachError::Failed { what: "marker detection", source: Box::new(e) })?
                 }
-                None => None,
+                None => {
+                    tracker.skip();
+                    None
+                }
             };
-            frames += 1;
-            if let Some(d) = seen {
-                frames_seen += 1;
-                last = Some((frames, d));
-            }
-            let t_robot_marker = last.as_ref().filter(|(k, _)| *k == frames).map(|(_, d)| t_robot_camera * d.t_camera_marker);
+            let t_robot_marker = seen.map(|d| t_robot_camera * d.t_camera_marker);
             let step = controller.step(t_robot_marker.as_ref(), plant.time_s());
             if let Some(outcome) = step.outcome {
                 break outcome;
@@ -183,7 +180,7 @@ impl DockApproach for MarkerApproach {
             DockOutcome::Docked { error_m, error_rad, retries } => (ApproachEnd::Docked { error_m, error_rad }, retries),
             DockOutcome::GaveUp(why) => (ApproachEnd::GaveUp { reason: why.to_string() }, controller.retries()),
         };
-        Ok(ApproachOutcome { end, retries, frames, frames_seen })
+        Ok(ApproachOutcome { end, retries, frames: tracker.frames(), frames_seen: tracker.frames_seen() })
     }
 }
 
@@ -253,10 +250,8 @@ impl MarkerScene {
     /// The marker of a dock at `t_map_dock` (true pose on the map) in frames of `camera` (the
     /// simulator's; rescaled to the render width).
     pub fn new(config: MarkerSceneConfig, camera: &PinholeCamera, t_map_dock: Pose2) -> Result<Self, omobot_core::CameraError> {
-        let width = config.render_width.max(16);
-        let height = ((f64::from(camera.height) * f64::from(width) / f64::from(camera.width.max(1))).round() as u32).max(1);
-        let camera = camera.scaled_to(width, height)?;
-        let t_map_marker = planar(&t_map_dock, 0.0) * config.marker.t_dock_marker;
+        let camera = scaled_to_width(camera, config.render_width.max(16))?;
+        let t_map_marker = planar_isometry(&t_map_dock) * config.marker.t_dock_marker;
         Ok(Self { config, camera, t_map_marker, renderer: None })
     }
 
@@ -267,8 +262,8 @@ impl MarkerScene {
 
     /// The marker as the camera at `t_map_camera` (planar) sees it, `T_camera_marker`.
     pub fn t_camera_marker(&self, t_map_camera: &Pose2) -> Isometry3<f64> {
-        let optical = CameraMount { forward_m: 0.0, left_m: 0.0, height_m: self.config.camera_height_m }.t_robot_camera();
-        (planar(t_map_camera, 0.0) * optical).inverse() * self.t_map_marker
+        let at_camera = CameraMount { forward_m: 0.0, left_m: 0.0, height_m: self.config.camera_height_m };
+        at_camera.t_camera_marker(t_map_camera, &self.t_map_marker)
     }
 
     /// Whether the marker's sheet faces the camera within range and falls (at least partly) in
@@ -291,11 +286,6 @@ impl MarkerScene {
         }
         hi[0] > 0.0 && hi[1] > 0.0 && lo[0] < f64::from(self.camera.width) && lo[1] < f64::from(self.camera.height)
     }
-}
-
-/// A planar pose as a 3-D isometry at height `z_m`.
-fn planar(p: &Pose2, z_m: f64) -> Isometry3<f64> {
-    Isometry3::from_parts(Translation3::new(p.x_m, p.y_m, z_m), UnitQuaternion::from_euler_angles(0.0, 0.0, p.theta_rad))
 }
 
 impl SceneCamera for MarkerScene {

@@ -16,7 +16,7 @@
 
 use image::RgbImage;
 use nalgebra::{Isometry3, Vector3};
-use omobot_core::PinholeCamera;
+use omobot_core::{CameraError, PinholeCamera};
 use opencv::aruco;
 use opencv::calib3d;
 use opencv::core::{self, Mat, Point2f, Rect, Scalar, Size};
@@ -124,6 +124,21 @@ pub fn background_for(photo: &RgbImage, width: u32, height: u32) -> RgbImage {
     image::imageops::crop_imm(&resized, (rw - width) / 2, (rh - height) / 2, width, height).to_image()
 }
 
+/// `camera` rescaled to frames `width` pixels wide, the height in proportion (at least 1 pixel).
+pub(crate) fn scaled_to_width(camera: &PinholeCamera, width: u32) -> Result<PinholeCamera, CameraError> {
+    let height = (f64::from(camera.height) * f64::from(width) / f64::from(camera.width.max(1))).round() as u32;
+    camera.scaled_to(width, height.max(1))
+}
+
+/// Whether `background` is the size of `camera`'s frames.
+fn check_background(camera: &PinholeCamera, background: &RgbImage) -> Result<(), RenderError> {
+    let (width, height) = background.dimensions();
+    if (width, height) != (camera.width, camera.height) {
+        return Err(RenderError::BackgroundSize { width, height, expected_width: camera.width, expected_height: camera.height });
+    }
+    Ok(())
+}
+
 /// Noise frames drawn once per renderer; each frame adds one of them, chosen at random.
 const NOISE_BANK: usize = 4;
 
@@ -158,10 +173,7 @@ impl MarkerRenderer {
     ) -> Result<Self, RenderError> {
         marker.validate()?;
         nuisance.validate()?;
-        let (width, height) = background.dimensions();
-        if (width, height) != (camera.width, camera.height) {
-            return Err(RenderError::BackgroundSize { width, height, expected_width: camera.width, expected_height: camera.height });
-        }
+        check_background(&camera, background)?;
         let background = cv::rgb_mat(background).map_err(cv_err("background"))?;
         let mut noise = Vec::new();
         if nuisance.noise_sd > 0.0 {
@@ -207,15 +219,7 @@ impl MarkerRenderer {
     /// [`MarkerRenderer::render`] over another background of the camera's size (e.g. a photo of a
     /// person in view, through [`background_for`]).
     pub fn render_over(&mut self, background: &RgbImage, t_camera_marker: &Isometry3<f64>) -> Result<RgbImage, RenderError> {
-        let (width, height) = background.dimensions();
-        if (width, height) != (self.camera.width, self.camera.height) {
-            return Err(RenderError::BackgroundSize {
-                width,
-                height,
-                expected_width: self.camera.width,
-                expected_height: self.camera.height,
-            });
-        }
+        check_background(&self.camera, background)?;
         let frame = cv::rgb_mat(background).map_err(cv_err("background"))?;
         self.render_on(frame, t_camera_marker)
     }

@@ -1,8 +1,8 @@
 //! The docking simulator: the true robot pose is integrated from the commanded body velocity
 //! through a base with seeded wheel error ([`SlippyBase`]); at the camera rate the marker is
 //! rendered into the frame the camera sees from its mount ([`MarkerRenderer`]), the real detector
-//! finds it ([`MarkerDetector::detect_near`]: around the last corners first, then in the whole
-//! frame), and the controller ([`DockController`]) answers with the next
+//! finds it ([`MarkerTracker`]: around the last corners first, then in the whole frame), and the
+//! controller ([`DockController`]) answers with the next
 //! command. Trials are scored against the ground truth, not the detector's estimate.
 //!
 //! # Start poses
@@ -13,7 +13,6 @@
 //! `±max_heading_rad`; the position in the dock frame is `(−r·cos β, r·sin β)`.
 
 use image::RgbImage;
-use nalgebra::{Isometry3, Translation3, UnitQuaternion};
 use omobot_core::PinholeCamera;
 use omobot_drive::{MecanumGeometry, Pose2};
 use rand::{Rng, SeedableRng};
@@ -23,14 +22,15 @@ use crate::base_sim::{SlipModel, SlippyBase};
 use crate::config::{CameraMount, DockMarker};
 use crate::controller::{DockController, DockControllerConfig, DockOutcome};
 use crate::marker::{DetectError, DetectorSettings, MarkerDetector};
-use crate::render::{MarkerRenderer, Nuisance, RenderError, background_for};
+use crate::render::{MarkerRenderer, Nuisance, RenderError, background_for, scaled_to_width};
 use crate::report::{TrialReport, TrialResult};
+use crate::tracker::MarkerTracker;
 
 /// Most trials in one batch.
 pub const MAX_TRIALS: usize = 100_000;
 
-/// A detection older than this many frames is not searched around any more.
-const TRACK_FRAMES: usize = 3;
+/// A detection's corners are searched around in this many frames after it.
+const TRACK_WINDOW_FRAMES: usize = 2;
 
 /// Most worker threads.
 pub const MAX_WORKERS: usize = 16;
@@ -150,9 +150,7 @@ impl DockSimConfig {
 
     /// The camera model of the rendered frames.
     pub fn frame_camera(&self) -> Result<PinholeCamera, SimError> {
-        let w = self.render_width;
-        let h = (f64::from(self.camera.height) * f64::from(w) / f64::from(self.camera.width)).round() as u32;
-        Ok(self.camera.scaled_to(w, h)?)
+        Ok(scaled_to_width(&self.camera, self.render_width)?)
     }
 
     fn validate(&self) -> Result<(), SimError> {
@@ -171,10 +169,6 @@ impl DockSimConfig {
         }
         Ok(())
     }
-}
-
-fn isometry(p: &Pose2) -> Isometry3<f64> {
-    Isometry3::from_parts(Translation3::new(p.x_m, p.y_m, 0.0), UnitQuaternion::from_euler_angles(0.0, 0.0, p.theta_rad))
 }
 
 /// A reusable simulator: the detector, the frame camera and the background, built once.
@@ -206,32 +200,24 @@ impl DockSim {
         let c = &self.config;
         let mut base = SlippyBase::new(c.geometry, c.slip, start, seed ^ 0x5eed_ba5e)
             .ok_or_else(|| SimError::InvalidConfig("wheel error standard deviations must be finite and ≥ 0".into()))?;
-        let mut controller = DockController::new(DockControllerConfig { t_marker_dock: c.marker.t_marker_dock(), ..c.controller });
+        let mut controller = DockController::new(c.controller.with_marker(&c.marker));
         let t_robot_camera = c.mount.t_robot_camera();
         let frame_dt_s = 1.0 / c.frame_rate_hz;
         let substeps = (frame_dt_s / c.physics_dt_s).ceil().max(1.0) as usize;
         let dt_s = frame_dt_s / substeps as f64;
         let max_frames = usize::try_from(c.controller.max_steps).unwrap_or(usize::MAX).saturating_add(1);
-        let (mut frames, mut frames_seen, mut time_s) = (0, 0, 0.0);
+        let mut time_s = 0.0;
         let mut path = vec![start];
-        // The last detection's corners and frame: the next frame is searched around them first.
-        let mut tracked: Option<(usize, [[f64; 2]; 4])> = None;
+        let mut tracker = MarkerTracker::new(TRACK_WINDOW_FRAMES);
         let outcome = loop {
-            let t_camera_marker = (isometry(&base.pose) * t_robot_camera).inverse() * c.marker.t_dock_marker;
-            let frame = self.renderer.render(&t_camera_marker)?;
-            let near = tracked.filter(|(k, _)| frames - k < TRACK_FRAMES).map(|(_, corners)| corners);
-            let seen = self.detector.detect_near(&frame, near.as_ref())?;
-            if let Some(d) = &seen {
-                tracked = Some((frames, d.corners_px));
-            }
-            frames += 1;
-            frames_seen += usize::from(seen.is_some());
+            let frame = self.renderer.render(&c.mount.t_camera_marker(&base.pose, &c.marker.t_dock_marker))?;
+            let seen = tracker.track(&self.detector, &frame)?;
             let t_robot_marker = seen.map(|d| t_robot_camera * d.t_camera_marker);
             let step = controller.step(t_robot_marker.as_ref(), time_s);
             if let Some(outcome) = step.outcome {
                 break outcome;
             }
-            if frames >= max_frames {
+            if tracker.frames() >= max_frames {
                 break DockOutcome::GaveUp(crate::DockFailure::StepLimit);
             }
             for _ in 0..substeps {
@@ -248,8 +234,8 @@ impl DockSim {
             position_error_m: end.x_m.hypot(end.y_m),
             heading_error_rad: end.theta_rad.abs(),
             time_s,
-            frames_seen,
-            frames,
+            frames_seen: tracker.frames_seen(),
+            frames: tracker.frames(),
             path,
         })
     }

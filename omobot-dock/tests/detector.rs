@@ -7,12 +7,13 @@
 mod common_dock;
 
 use image::RgbImage;
-use nalgebra::{Isometry3, Translation3, UnitQuaternion};
+use nalgebra::Isometry3;
 use omobot_core::PinholeCamera;
 use omobot_dock::{
     CameraMount, DetectError, DetectorSettings, DockMarker, GoalError, MarkerDetector, MarkerRenderer, Nuisance, RenderError,
     background_for,
 };
+use omobot_drive::Pose2;
 
 fn frame_camera() -> Option<PinholeCamera> {
     Some(common_dock::camera_0()?.scaled_to(480, 270).unwrap())
@@ -20,8 +21,7 @@ fn frame_camera() -> Option<PinholeCamera> {
 
 /// `T_camera_marker` for the robot at (x, y, θ) in the dock frame.
 fn t_camera_marker(marker: &DockMarker, x_m: f64, y_m: f64, theta_rad: f64) -> Isometry3<f64> {
-    let t_dock_robot = Isometry3::from_parts(Translation3::new(x_m, y_m, 0.0), UnitQuaternion::from_euler_angles(0.0, 0.0, theta_rad));
-    (t_dock_robot * CameraMount::default().t_robot_camera()).inverse() * marker.t_dock_marker
+    CameraMount::default().t_camera_marker(&Pose2::new(x_m, y_m, theta_rad), &marker.t_dock_marker)
 }
 
 fn renderer(camera: &PinholeCamera, marker: DockMarker, nuisance: Nuisance) -> MarkerRenderer {

@@ -2,7 +2,9 @@
 //! approach plugged into the mission and the marker drawn into the simulator's camera from the
 //! true pose; the navigator stops at the standoff, the real detector finds the marker in the
 //! simulator's frames and the controller drives the robot onto the dock, within 2 cm and 3° of
-//! the true docked pose by the simulator's ground truth.
+//! the true docked pose by the simulator's ground truth. The dock is a physical box
+//! ([`omobot_patrol::DockBody::omobot`]): the LiDAR sees it, the safety stop lets the robot
+//! drive onto it, and the simulated body never hits it.
 #![cfg(feature = "opencv")]
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::print_stderr)]
 
@@ -10,7 +12,7 @@ mod common_dock;
 
 use omobot_core::wrap_to_pi;
 use omobot_dock::{MarkerApproach, MarkerApproachConfig, MarkerScene, MarkerSceneConfig};
-use omobot_patrol::{ImageBank, MissionConfig, Patrol, RoundReport, SimBackend, SimConfig, World};
+use omobot_patrol::{DockBody, ImageBank, MissionConfig, Patrol, RoundReport, SimBackend, SimConfig, World};
 
 /// The `marker in N of M frames` of the round's docking event.
 fn frames_seen(report: &RoundReport) -> Option<(usize, usize)> {
@@ -29,7 +31,9 @@ fn docking_round(seed: u64, soc: f64, landmark: &str) -> (RoundReport, Patrol<Si
     let images = ImageBank { upright: vec![common_dock::common::root().join("assets/images/bus.jpg")], fallen: vec![] };
     let sim = SimBackend::new(world, images, SimConfig::omobot(seed, dock, soc).unwrap()).unwrap();
     let scene = MarkerScene::new(MarkerSceneConfig { seed, ..MarkerSceneConfig::default() }, sim.camera(), dock).unwrap();
-    let sim = sim.with_scene(Box::new(scene));
+    // The dock is a box the LiDAR sees and the body can hit, as `omobot patrol` simulates it
+    // with a final approach.
+    let sim = sim.with_scene(Box::new(scene)).with_dock_body(Some(DockBody::omobot()));
     let mut patrol = Patrol::new(sim, map, landmarks, MissionConfig::default(), dock)
         .with_dock_approach(Box::new(MarkerApproach::new(MarkerApproachConfig::default())));
     let report = patrol.run_round(&[landmark.to_string()]).unwrap();
@@ -48,7 +52,9 @@ fn assert_docked(report: &RoundReport, patrol: &Patrol<SimBackend>) {
     assert!(report.events.iter().any(|(_, e)| e.starts_with("at the standoff 0.60 m in front of the dock")));
     let (seen, total) = frames_seen(report).expect("a final-approach docking event");
     assert!(seen > 20 && seen * 10 >= total * 8, "marker in {seen} of {total} frames");
-    assert_eq!(patrol.backend().collisions, 0);
+    // Onto the dock's box without touching it.
+    assert_eq!(patrol.backend().dock_body(), Some(&DockBody::omobot()));
+    assert_eq!(patrol.backend().collisions, 0, "{:?}", patrol.backend().collision_log);
 }
 
 #[test]

@@ -4,7 +4,8 @@
 //! - [`Dataset`]: class folders, YOLO boxes or a CSV manifest, detected from what is on disk.
 //! - [`GroupSplit`]: seeded train / validation / test splits by recording sequence.
 //! - [`Confusion`] / [`Metrics`]: accuracy, precision, recall, F1.
-//! - [`train_mlp`]: the 34-20-20-2 fall MLP, with early stopping.
+//! - [`train_mlp`]: the 34-20-20-2 fall MLP, with early stopping; [`Standardiser`]: its and the
+//!   view scorer's feature standardisation.
 //! - [`parse_coco`], [`oks`], [`match_poses`], [`box_ap50`]: the pitch-robustness experiment's metrics.
 //! - [`evaluate`]: every pose model × view policy × classifier on a dataset's selection, on every
 //!   core ([`parallel_map`], [`Progress`]), into an [`Evaluation`] that writes its report files.
@@ -28,6 +29,7 @@ mod progress;
 mod report;
 mod robustness;
 mod split;
+mod standardise;
 mod train_fall;
 mod versus;
 mod view_choice;
@@ -57,6 +59,7 @@ pub use progress::{NoProgress, Progress};
 pub use report::{DatasetSummary, EvalReport, GroupMetrics, ImageError, ReportError, VariantResult, write_csv};
 pub use robustness::{MAX_PITCH_DEG, PitchRow, RobustnessError, RobustnessPlan, RobustnessResult, run_robustness};
 pub use split::{GroupSplit, Part, Selection, Subset};
+pub use standardise::{MIN_FEATURE_STD, Standardiser};
 pub use train_fall::{ExtraUse, FallTraining, FallTrainingError, FallTrainingPlan, PairCounts, ValImages, train_fall_mlp};
 pub use versus::{
     Contender, ImageTimes, MAX_VERSUS_IMAGES, MAX_VERSUS_ITERATIONS, UltralyticsWorker, VersusError, VersusReport, VersusTiming,

@@ -17,6 +17,8 @@ use rand_chacha::ChaCha8Rng;
 use rand_distr::StandardNormal;
 use serde::{Deserialize, Serialize};
 
+use crate::standardise::Standardiser;
+
 /// Errors from training.
 #[derive(Debug, thiserror::Error, PartialEq)]
 pub enum TrainError {
@@ -307,8 +309,8 @@ fn features_of(examples: &[TrainingExample], config: &TrainConfig) -> Vec<(Vec<f
     examples.iter().map(|e| (config.inputs.extract(&e.person, config.keypoint_score_threshold), e.fallen)).collect()
 }
 
-fn matrices(examples: &[(Vec<f32>, bool)], mean: &[f64], std: &[f64]) -> (Array2<f64>, Array2<f64>) {
-    let x = Array2::from_shape_fn((examples.len(), mean.len()), |(r, c)| (f64::from(examples[r].0[c]) - mean[c]) / std[c]);
+fn matrices(examples: &[(Vec<f32>, bool)], standardiser: &Standardiser) -> (Array2<f64>, Array2<f64>) {
+    let x = Array2::from_shape_fn((examples.len(), standardiser.len()), |(r, c)| standardiser.value(c, examples[r].0[c]));
     let y = Array2::from_shape_fn((examples.len(), 2), |(r, c)| if (c == 1) == examples[r].1 { 1.0 } else { 0.0 });
     (x, y)
 }
@@ -339,17 +341,11 @@ pub fn train_mlp(train: &[TrainingExample], val: &[TrainingExample], config: &Tr
     let val = features_of(val, config);
     check_data("training", &train)?;
     check_data("validation", &val)?;
-    let n = train.len() as f64;
     let n_inputs = config.inputs.count();
-    let mean: Vec<f64> = (0..n_inputs).map(|c| train.iter().map(|e| f64::from(e.0[c])).sum::<f64>() / n).collect();
-    let std: Vec<f64> = (0..n_inputs)
-        .map(|c| {
-            let var = train.iter().map(|e| (f64::from(e.0[c]) - mean[c]).powi(2)).sum::<f64>() / n;
-            if var.sqrt() > 1e-6 { var.sqrt() } else { 1.0 }
-        })
-        .collect();
-    let (xt, yt) = matrices(&train, &mean, &std);
-    let (xv, yv) = matrices(&val, &mean, &std);
+    let standardiser = Standardiser::fit(train.iter().map(|e| e.0.as_slice()), n_inputs)
+        .ok_or_else(|| TrainError::Data(format!("the training features are not {n_inputs} values each")))?;
+    let (xt, yt) = matrices(&train, &standardiser);
+    let (xv, yv) = matrices(&val, &standardiser);
     let mut net = Net::init(config.seed, n_inputs);
     let mut adam = Adam::new(&net);
     let mut best = (f64::INFINITY, 0usize, 0.0f64, net.w.clone(), net.b.clone());
@@ -380,8 +376,8 @@ pub fn train_mlp(train: &[TrainingExample], val: &[TrainingExample], config: &Tr
         keypoint_score_threshold: config.keypoint_score_threshold,
         verdict_score_threshold: config.verdict_score_threshold,
         cut_verdict_score_threshold: None,
-        feature_mean: mean.iter().map(|&v| v as f32).collect(),
-        feature_std: std.iter().map(|&v| v as f32).collect(),
+        feature_mean: standardiser.mean_f32(),
+        feature_std: standardiser.std_f32(),
         layers,
         training: serde_json::Value::Null,
     };
@@ -434,9 +430,8 @@ mod tests {
     fn gradients_match_finite_differences() {
         let cfg = TrainConfig::default();
         let data = features_of(&set(3, 20), &cfg);
-        let mean = vec![0.0; cfg.inputs.count()];
-        let std = vec![1.0; cfg.inputs.count()];
-        let (x, y) = matrices(&data, &mean, &std);
+        let standardiser = Standardiser::fit(data.iter().map(|e| e.0.as_slice()), cfg.inputs.count()).unwrap();
+        let (x, y) = matrices(&data, &standardiser);
         let mut net = Net::init(7, cfg.inputs.count());
         let (_, gw, _) = gradients(&net, &x, &y, 0.0);
         for (layer, r, c) in [(0usize, 3usize, 5usize), (1, 2, 7), (2, 1, 4)] {

@@ -16,6 +16,7 @@ use crate::dataset::Sample;
 use crate::parallel::{ParallelError, parallel_map};
 use crate::poses::{PoseRunSpec, worker_detector};
 use crate::progress::Progress;
+use crate::standardise::Standardiser;
 
 /// The criteria compared in a view-choice study.
 pub const STUDIED_CRITERIA: [ViewCriterion; 4] =
@@ -144,30 +145,16 @@ impl Default for ScorerFit {
 }
 
 /// Fits the logistic scorer on every view with a person of `train` (target: the view's verdict
-/// is right), features standardised; `training` is stored in the file as its record.
+/// is right), features standardised ([`Standardiser::fit_f32`]); `training` is stored in the file as
+/// its record.
 pub fn fit_view_scorer(train: &[ImageViews], fit: &ScorerFit, training: serde_json::Value) -> Option<ViewScorer> {
     let rows: Vec<(&[f32; VIEW_FEATURE_COUNT], f32)> = train
         .iter()
         .flat_map(|im| im.features.iter().zip(&im.right).filter_map(|(f, r)| f.as_ref().map(|f| (f, if *r { 1.0 } else { 0.0 }))))
         .collect();
-    if rows.is_empty() {
-        return None;
-    }
+    let standardiser = Standardiser::fit_f32(rows.iter().map(|(f, _)| f.as_slice()), VIEW_FEATURE_COUNT)?;
     let n = rows.len() as f32;
-    let mut mean = [0.0f32; VIEW_FEATURE_COUNT];
-    for (f, _) in &rows {
-        for (m, v) in mean.iter_mut().zip(f.iter()) {
-            *m += v / n;
-        }
-    }
-    let mut std = [0.0f32; VIEW_FEATURE_COUNT];
-    for (f, _) in &rows {
-        for ((s, v), m) in std.iter_mut().zip(f.iter()).zip(&mean) {
-            *s += (v - m).powi(2) / n;
-        }
-    }
-    let std = std.map(|s| if s.sqrt() > 1e-6 { s.sqrt() } else { 1.0 });
-    let x: Vec<[f32; VIEW_FEATURE_COUNT]> = rows.iter().map(|(f, _)| std::array::from_fn(|k| (f[k] - mean[k]) / std[k])).collect();
+    let x: Vec<[f32; VIEW_FEATURE_COUNT]> = rows.iter().map(|(f, _)| std::array::from_fn(|k| standardiser.value(k, f[k]))).collect();
     let (mut w, mut b) = ([0.0f32; VIEW_FEATURE_COUNT], 0.0f32);
     for _ in 0..fit.steps {
         let (mut gw, mut gb) = ([0.0f32; VIEW_FEATURE_COUNT], 0.0f32);
@@ -187,8 +174,8 @@ pub fn fit_view_scorer(train: &[ImageViews], fit: &ScorerFit, training: serde_js
     let scorer = ViewScorer {
         format: VIEW_SCORER_FORMAT.into(),
         features: VIEW_FEATURES.iter().map(|s| (*s).to_string()).collect(),
-        feature_mean: mean.to_vec(),
-        feature_std: std.to_vec(),
+        feature_mean: standardiser.mean().to_vec(),
+        feature_std: standardiser.std().to_vec(),
         weights: w.to_vec(),
         bias: b,
         training,

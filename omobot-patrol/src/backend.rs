@@ -5,7 +5,7 @@ use std::path::PathBuf;
 
 use image::RgbImage;
 use omobot_core::LaserScan;
-use omobot_drive::BodyTwist;
+use omobot_drive::{BodyTwist, Pose2};
 
 /// Errors of a backend.
 #[derive(Debug, thiserror::Error)]
@@ -74,4 +74,7 @@ pub trait RobotBackend {
     fn on_dock(&self) -> bool;
     /// Seconds since the backend started (simulated or wall time).
     fn time_s(&self) -> f64;
+    /// The mission's pose estimate `T_map_robot` after a control step (odometry, then scan
+    /// matching when due); backends may ignore it.
+    fn localised(&mut self, _t_map_robot: &Pose2) {}
 }

@@ -48,7 +48,7 @@ fn drive_onto_dock<B: RobotBackend>(
     let Some(approach) = docking.approach.as_deref_mut() else { return Ok(None) };
     let t0 = robot.time_s();
     log.event(t0, format!("at the standoff {:.2} m in front of the dock: final approach", approach.start_distance_m()));
-    let mut plant = RobotPlant { robot, log, camera: docking.camera };
+    let mut plant = RobotPlant { robot, log, camera: docking.camera, dock };
     let outcome = match approach.approach(&mut plant) {
         Ok(o) => o,
         Err(ApproachError::Backend(e)) => return Err(MissionError::Backend(e)),

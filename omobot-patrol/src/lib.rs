@@ -3,7 +3,8 @@
 //! - Maps: [`OccupancyGrid`] (ROS `map_server` PGM + YAML), [`Costmap`] (distance field,
 //!   inflation by robot radius + clearance), [`Landmarks`] (the robot's `landmarks.json`).
 //! - Motion: [`plan`] (A* + line-of-sight smoothing), [`PathFollower`] (holonomic pursuit within
-//!   the speed limits), [`check_safety`] (LiDAR stop), [`ScanMatcher`] (odometry + scan matching).
+//!   the speed limits), [`check_safety`] (LiDAR stop; [`check_safety_docking`] onto the dock,
+//!   whose [`DockBody`] the simulator can place), [`ScanMatcher`] (odometry + scan matching).
 //! - Backends behind [`RobotBackend`]: [`SimBackend`] (default; seeded, faster than real time)
 //!   and [`HardwareBackend`] (the serial boards).
 //! - [`Patrol`]: rounds over the landmarks — a navigator (plan → follow → recovery ladder), the
@@ -25,6 +26,7 @@ mod confirm;
 mod costmap;
 mod dock;
 mod dock_approach;
+mod dock_body;
 mod follower;
 mod footprint;
 mod hardware;
@@ -61,6 +63,7 @@ pub use camera::{CameraSlot, CameraSource, FolderCamera};
 pub use config::{ConfirmConfig, ControlConfig, CostmapConfig, DockConfig, MissionConfig, MotionConfig, NavigatorConfig, SearchConfig};
 pub use costmap::{CLEARANCE_BAND_COST, Costmap, FOOTPRINT_YAW_STEP_RAD};
 pub use dock_approach::{ApproachEnd, ApproachError, ApproachOutcome, DockApproach, DockApproachFactory, DockPlant};
+pub use dock_body::{DockBody, DockBodyError};
 pub use follower::{FollowCommand, FollowerConfig, PathFollower, turn_toward};
 pub use footprint::{Footprint, FootprintError, MAX_FOOTPRINT_VERTICES, OMOBOT_FOOTPRINT_SIDE_M};
 pub use hardware::{HardwareBackend, HardwareConfig, Port};
@@ -80,7 +83,7 @@ pub use runner::{
     AlertSection, BackendKind, DetectorOptions, HardwareSection, PatrolRunner, RoundSummary, RunSummary, RunnerBackend, RunnerConfig,
     RunnerError, RunnerOptions, Schedule, WorldFiles,
 };
-pub use safety::{SafetyConfig, SafetyVerdict, check as check_safety};
+pub use safety::{SafetyConfig, SafetyVerdict, check as check_safety, check_docking as check_safety_docking};
 pub use service::{
     LastRound, MAX_COMMAND_BYTES, RobotService, RoundRequest, ServiceConfig, ServiceError, ServiceEvent, ServiceHandle, ServiceReport,
     ServiceState, ServiceStatus, Trigger,

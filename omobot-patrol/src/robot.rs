@@ -11,7 +11,7 @@ use crate::costmap::Costmap;
 use crate::follower::turn_toward;
 use crate::localize::{MatcherConfig, ScanMatcher};
 use crate::round_log::RoundLog;
-use crate::safety::{SafetyConfig, SafetyVerdict, check};
+use crate::safety::{SafetyConfig, SafetyVerdict, check, check_docking};
 
 /// A turn whose neighbouring returns jump by more than this (median) is corrupted data, metres.
 const MAX_MEDIAN_JUMP_M: f64 = 0.5;
@@ -132,6 +132,7 @@ impl<B: RobotBackend> Robot<B> {
             let w = self.control.voltage_filter_weight;
             self.voltage_v = if self.voltage_v.is_finite() && v.is_finite() { (1.0 - w) * self.voltage_v + w * v } else { v };
         }
+        self.backend.localised(&self.pose);
         log.moved(t, travelled_m, &self.pose);
         Ok(())
     }
@@ -182,6 +183,13 @@ impl<B: RobotBackend> Robot<B> {
         self.last_scan().is_some_and(|s| check(s, twist, &self.safety) == SafetyVerdict::Clear)
     }
 
+    /// [`Robot::may_drive`] while driving onto the dock at `dock` (`T_map_dock`, the docked
+    /// pose): the returns of the dock itself, placed from the pose estimate, do not stop it
+    /// ([`check_docking`]).
+    pub(crate) fn may_drive_docking(&self, twist: &BodyTwist, dock: &Pose2) -> bool {
+        self.last_scan().is_some_and(|s| check_docking(s, twist, &self.safety, &self.pose, dock) == SafetyVerdict::Clear)
+    }
+
     /// The control period, seconds.
     pub(crate) fn dt_s(&self) -> f64 {
         self.control.dt_s
@@ -229,6 +237,57 @@ mod tests {
     use crate::report::RoundOutcome;
     use crate::sim::{SimBackend, SimConfig};
     use crate::world::World;
+
+    /// The simulator, recording the estimates the mission reports after its control steps.
+    struct Recording {
+        sim: SimBackend,
+        estimates: Vec<Pose2>,
+    }
+
+    impl RobotBackend for Recording {
+        fn step(&mut self, twist: &BodyTwist, dt_s: f64) -> Result<BodyTwist, BackendError> {
+            self.sim.step(twist, dt_s)
+        }
+        fn scan(&mut self) -> Result<Option<LaserScan>, BackendError> {
+            self.sim.scan()
+        }
+        fn battery_voltage_v(&mut self) -> Result<f64, BackendError> {
+            self.sim.battery_voltage_v()
+        }
+        fn capture(&mut self) -> Result<Option<Frame>, BackendError> {
+            self.sim.capture()
+        }
+        fn on_dock(&self) -> bool {
+            self.sim.on_dock()
+        }
+        fn time_s(&self) -> f64 {
+            self.sim.time_s()
+        }
+        fn localised(&mut self, t_map_robot: &Pose2) {
+            self.estimates.push(*t_map_robot);
+        }
+    }
+
+    #[test]
+    fn every_tick_reports_the_estimate_through_the_round_control() {
+        let world = World { people: Vec::new(), ..World::builtin_home() };
+        let config = MissionConfig::default();
+        let start = world.landmarks.dock.unwrap().pose();
+        let sim = SimBackend::new(world.clone(), ImageBank::from_labelled(Vec::new()), SimConfig::omobot(2, start, 0.9).unwrap()).unwrap();
+        let field = Costmap::new(&world.map, config.costmap.lethal_m, config.costmap.inflation_m, config.costmap.falloff_m);
+        // 10 cm off: scan matching corrects the estimate, so it is not the odometry alone.
+        let off = Pose2::new(start.x_m + 0.1, start.y_m, start.theta_rad);
+        let backend = crate::round_control::Controlled::new(Recording { sim, estimates: Vec::new() });
+        let mut robot = Robot::new(backend, off, field, &config);
+        let mut log = RoundLog::new(1, 0.0, f64::NAN, 1.0);
+        let mut expected = Vec::new();
+        for _ in 0..100 {
+            robot.tick(&BodyTwist::default(), &mut log).unwrap();
+            expected.push(robot.pose());
+        }
+        assert_eq!(robot.backend().inner().estimates, expected);
+        assert!(expected.last().unwrap().distance_m(&off) > 0.02, "corrected: {:?}", expected.last());
+    }
 
     #[test]
     fn distance_is_the_odometry_not_the_localisation_corrections() {

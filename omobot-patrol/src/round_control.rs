@@ -9,7 +9,7 @@ use std::sync::{Arc, Mutex, PoisonError};
 use std::time::{Duration, Instant};
 
 use omobot_core::LaserScan;
-use omobot_drive::BodyTwist;
+use omobot_drive::{BodyTwist, Pose2};
 
 use crate::backend::{BackendError, Frame, RobotBackend};
 
@@ -297,6 +297,10 @@ impl<B: RobotBackend> RobotBackend for Controlled<B> {
 
     fn time_s(&self) -> f64 {
         self.inner.time_s()
+    }
+
+    fn localised(&mut self, t_map_robot: &Pose2) {
+        self.inner.localised(t_map_robot);
     }
 }
 

@@ -11,8 +11,8 @@ use std::time::{Duration, Instant};
 use std::sync::{Arc, Mutex};
 
 use omobot_alert::{
-    Alert, Courier, CourierConfig, CourierError, CourierEvent, CourierHandle, Raised, ShutdownReport, SinkError, SinkFactory, SinkSpec,
-    default_sink_factory, error_chain,
+    Alert, Courier, CourierAlerts, CourierConfig, CourierError, CourierEvent, CourierHandle, Raised, ShutdownReport, SinkError,
+    SinkFactory, SinkSpec, default_sink_factory,
 };
 use omobot_core::{CameraError, LaserScan, PinholeCamera};
 use omobot_drive::{BodyTwist, ConfigError, Pose2, RobotConfig};
@@ -433,6 +433,73 @@ impl Schedule {
         }
         Ok(Self { rounds, every_s })
     }
+
+    /// Runs `patrol`'s rounds over `order` on this schedule (the one loop of [`PatrolRunner::run`]
+    /// and the ROS mission node): until `rounds` rounds completed (a round aborted for the battery
+    /// is resumed and does not count), at most four times as many tried. `on_start` is called
+    /// before each round with its attempt (from 1) and the patrol, `on_end` once it ended with what
+    /// `on_start` returned and the round's report. Between rounds, with an interval, the robot
+    /// stands still (charging when docked) for what is left of it since the round started; a
+    /// backend that does not answer meanwhile is not an error (the next round reports it as a
+    /// robot fault). Returns the rounds completed, and the error that ended the schedule early if
+    /// one did: a round's or a wait's ([`MissionError::Stopped`] on a stop request), or `on_end`'s.
+    pub fn run_patrol<B, S, E>(
+        &self,
+        patrol: &mut Patrol<B>,
+        order: &[String],
+        mut on_start: impl FnMut(usize, &Patrol<B>) -> S,
+        mut on_end: impl FnMut(S, RoundReport) -> Result<(), E>,
+    ) -> (usize, Result<(), E>)
+    where
+        B: RobotBackend,
+        E: From<MissionError>,
+    {
+        let mut completed = 0usize;
+        let mut attempts = 0usize;
+        while completed < self.rounds && attempts < self.rounds * 4 {
+            attempts += 1;
+            let started = on_start(attempts, &*patrol);
+            let report = match patrol.run_round(order) {
+                Ok(report) => report,
+                Err(e) => return (completed, Err(e.into())),
+            };
+            if report.outcome != RoundOutcome::AbortedForBattery {
+                completed += 1;
+            }
+            let elapsed_s = report.ended_s - report.started_s;
+            if let Err(e) = on_end(started, report) {
+                return (completed, Err(e));
+            }
+            if completed < self.rounds
+                && let Some(every_s) = self.every_s
+                && let Err(e) = stand_by(patrol, (every_s - elapsed_s).max(0.0))
+            {
+                return (completed, Err(e.into()));
+            }
+        }
+        (completed, Ok(()))
+    }
+}
+
+/// Stands `patrol`'s robot still (charging when docked) for `seconds` of backend time. A backend
+/// that does not answer meanwhile is not an error here (the next round reports it as a robot
+/// fault); a stop request ends it as [`MissionError::Stopped`].
+fn stand_by<B: RobotBackend>(patrol: &mut Patrol<B>, seconds: f64) -> Result<(), MissionError> {
+    let until_s = patrol.backend().time_s() + seconds;
+    // Each failed step takes the backend's time (a board's timeout); bounded so a backend whose
+    // failures take none cannot spin here.
+    for _ in 0..100_000 {
+        let left_s = until_s - patrol.backend().time_s();
+        if left_s <= 0.0 {
+            break;
+        }
+        match patrol.wait(left_s) {
+            Ok(()) => break,
+            Err(MissionError::Backend(_)) => {}
+            Err(e) => return Err(e),
+        }
+    }
+    Ok(())
 }
 
 /// The backend a runner drives.
@@ -478,6 +545,9 @@ impl RobotBackend for RunnerBackend {
     fn time_s(&self) -> f64 {
         self.inner_ref().time_s()
     }
+    fn localised(&mut self, t_map_robot: &Pose2) {
+        self.inner().localised(t_map_robot);
+    }
 }
 
 /// One round as the runner ran it.
@@ -512,9 +582,7 @@ pub struct PatrolRunner {
     patrol: Patrol<RunnerBackend>,
     order: Vec<String>,
     courier: Courier,
-    route: SinkSpec,
-    raised_live: RaisedLive,
-    out_dir: PathBuf,
+    books: RoundBooks,
 }
 
 /// What the mission raised during the round, for its summary.
@@ -522,17 +590,38 @@ type RaisedLive = Arc<Mutex<Vec<(Alert, Result<Raised, String>)>>>;
 
 /// Raises the mission's alerts into the courier, to the run's responders.
 struct LiveAlerts {
-    courier: CourierHandle,
-    route: SinkSpec,
+    alerts: CourierAlerts,
     raised: RaisedLive,
 }
 
 impl AlertRaiser for LiveAlerts {
     fn raise(&mut self, alert: &Alert, image: Option<&[u8]>) -> Result<String, String> {
-        let result = self.courier.raise(alert, image, &self.route).map_err(|e| error_chain(&e));
+        let result = self.alerts.raise(alert, image);
         let said = result.as_ref().map(ToString::to_string).map_err(Clone::clone);
         self.raised.lock().unwrap_or_else(std::sync::PoisonError::into_inner).push((alert.clone(), result));
         said
+    }
+}
+
+/// What closes a round: the alerts it raised (at once, and when it ended) and its log.
+struct RoundBooks {
+    alerts: CourierAlerts,
+    raised_live: RaisedLive,
+    out_dir: PathBuf,
+}
+
+impl RoundBooks {
+    /// The summary of a round that ran from `wall` (wall clock) to `report`: the alerts the mission
+    /// raised during it, those it raises now it ended ([`PatrolRunner::raise_round_alerts`]), its
+    /// log written to `OUT/round-N.json`, the deliveries that ended meanwhile.
+    fn close(&self, report: RoundReport, wall: Instant) -> Result<RoundSummary, RunnerError> {
+        let mut alerts: Vec<_> = self.raised_live.lock().unwrap_or_else(std::sync::PoisonError::into_inner).drain(..).collect();
+        alerts.extend(PatrolRunner::raise_round_alerts(&self.alerts, &report));
+        let log_path = self.out_dir.join(format!("round-{}.json", report.round));
+        std::fs::write(&log_path, serde_json::to_string_pretty(&report)? + "\n")
+            .map_err(|source| RunnerError::Write { path: log_path.clone(), source })?;
+        let deliveries = self.alerts.courier.events();
+        Ok(RoundSummary { report, log_path, alerts, deliveries, wall_s: wall.elapsed().as_secs_f64() })
     }
 }
 
@@ -577,17 +666,18 @@ impl PatrolRunner {
         };
         let alerts = config.alerts.overridden(&options.alert_to, options.smtp_url.as_deref());
         let (courier, route) = alerts.start(&options.out_dir, options.fallback_outbox.as_deref(), options.sink_factory)?;
+        let alerts = CourierAlerts::new(courier.handle(), route);
         let raised_live = RaisedLive::default();
-        let live = LiveAlerts { courier: courier.handle(), route: route.clone(), raised: Arc::clone(&raised_live) };
+        let live = LiveAlerts { alerts: alerts.clone(), raised: Arc::clone(&raised_live) };
         let mut patrol = Patrol::new(backend, map, landmarks, mission, start).with_alert_raiser(live);
         if let Some(d) = detector {
             patrol = patrol.with_perception(d);
         }
         if let Some(build) = &options.dock_approach {
-            let approach = build(patrol.backend_mut().sim_mut());
+            let approach = build(patrol.backend_mut().sim_for_dock_approach());
             patrol = patrol.with_dock_approach(approach);
         }
-        Ok(Self { patrol, order, courier, route, raised_live, out_dir: options.out_dir })
+        Ok(Self { patrol, order, courier, books: RoundBooks { alerts, raised_live, out_dir: options.out_dir } })
     }
 
     /// Watches the rounds and waits with `control` ([`Patrol::set_control`]): a stop request
@@ -613,7 +703,7 @@ impl PatrolRunner {
 
     /// The output folder (`round-N.json`, `frames/`, `outbox/`, `alerts/`).
     pub fn out_dir(&self) -> &Path {
-        &self.out_dir
+        &self.books.out_dir
     }
 
     /// The patrol.
@@ -631,15 +721,15 @@ impl PatrolRunner {
 
     /// Raises the alerts a finished round raises when it ends ([`alerts_for`]: the fall alert if
     /// it could not be raised when it was confirmed, with the decisive frame; a person not found,
-    /// a robot fault, a stranded robot, unreachable rooms) into `courier` to `route`; each with
-    /// what became of it (queued or merged, kept where) or why it could not be raised. Shared by
-    /// [`PatrolRunner::run_round`] and the ROS mission node.
-    pub fn raise_round_alerts(courier: &CourierHandle, route: &SinkSpec, report: &RoundReport) -> Vec<(Alert, Result<Raised, String>)> {
+    /// a robot fault, a stranded robot, unreachable rooms) through `alerts` (into its courier, to
+    /// its route); each with what became of it (queued or merged, kept where) or why it could not
+    /// be raised. Shared by [`PatrolRunner::run_round`] and the ROS mission node.
+    pub fn raise_round_alerts(alerts: &CourierAlerts, report: &RoundReport) -> Vec<(Alert, Result<Raised, String>)> {
         alerts_for(report, omobot_alert::now_unix_s())
             .into_iter()
             .map(|alert| {
                 let image = if Some(&alert) == report.fall_alert.as_ref() { report.decisive_png.as_deref() } else { None };
-                let raised = courier.raise(&alert, image, route).map_err(|e| error_chain(&e));
+                let raised = alerts.raise(&alert, image);
                 (alert, raised)
             })
             .collect()
@@ -651,13 +741,7 @@ impl PatrolRunner {
     pub fn run_round(&mut self) -> Result<RoundSummary, RunnerError> {
         let wall = Instant::now();
         let report = self.patrol.run_round(&self.order)?;
-        let mut alerts: Vec<_> = self.raised_live.lock().unwrap_or_else(std::sync::PoisonError::into_inner).drain(..).collect();
-        alerts.extend(Self::raise_round_alerts(&self.courier.handle(), &self.route, &report));
-        let log_path = self.out_dir.join(format!("round-{}.json", report.round));
-        std::fs::write(&log_path, serde_json::to_string_pretty(&report)? + "\n")
-            .map_err(|source| RunnerError::Write { path: log_path.clone(), source })?;
-        let deliveries = self.courier.events();
-        Ok(RoundSummary { report, log_path, alerts, deliveries, wall_s: wall.elapsed().as_secs_f64() })
+        self.books.close(report, wall)
     }
 
     /// A responder carried a stranded simulated robot back to its dock: the simulator's robot and
@@ -675,21 +759,7 @@ impl PatrolRunner {
     /// answer meanwhile is not an error here: the next round reports it as a robot fault. A stop
     /// request ([`PatrolRunner::set_round_control`]) ends it as [`MissionError::Stopped`].
     pub fn idle(&mut self, seconds: f64) -> Result<(), RunnerError> {
-        let until_s = self.patrol.backend().time_s() + seconds;
-        // Each failed step takes the backend's time (a board's timeout); bounded so a backend
-        // whose failures take none cannot spin here.
-        for _ in 0..100_000 {
-            let left_s = until_s - self.patrol.backend().time_s();
-            if left_s <= 0.0 {
-                break;
-            }
-            match self.patrol.wait(left_s) {
-                Ok(()) => break,
-                Err(MissionError::Backend(_)) => {}
-                Err(e) => return Err(e.into()),
-            }
-        }
-        Ok(())
+        stand_by(&mut self.patrol, seconds).map_err(RunnerError::from)
     }
 
     /// Waits up to `timeout` for the alerts being sent; `true` when none is running or due.
@@ -708,28 +778,25 @@ impl PatrolRunner {
         self.courier.shutdown(grace)
     }
 
-    /// Runs rounds on `schedule`, calling `on_round` after each; a run stops after four times the
-    /// rounds asked for even if battery aborts kept them from completing.
+    /// Runs rounds on `schedule` ([`Schedule::run_patrol`]), each as [`PatrolRunner::run_round`]
+    /// runs it, calling `on_round` after each; a run stops after four times the rounds asked for
+    /// even if battery aborts kept them from completing.
     pub fn run(&mut self, schedule: &Schedule, mut on_round: impl FnMut(&RoundSummary)) -> Result<RunSummary, RunnerError> {
         let wall = Instant::now();
-        let mut completed = 0usize;
         let mut reports: Vec<RoundReport> = Vec::new();
-        let mut attempts = 0usize;
-        while completed < schedule.rounds && attempts < schedule.rounds * 4 {
-            attempts += 1;
-            let summary = self.run_round()?;
-            on_round(&summary);
-            if summary.report.outcome != RoundOutcome::AbortedForBattery {
-                completed += 1;
-            }
-            let elapsed_s = summary.report.ended_s - summary.report.started_s;
-            reports.push(summary.report);
-            if completed < schedule.rounds
-                && let Some(every_s) = schedule.every_s
-            {
-                self.idle((every_s - elapsed_s).max(0.0))?;
-            }
-        }
+        let books = &self.books;
+        let (completed, ended) = schedule.run_patrol(
+            &mut self.patrol,
+            &self.order,
+            |_, _| Instant::now(),
+            |started, report| {
+                let summary = books.close(report, started)?;
+                on_round(&summary);
+                reports.push(summary.report);
+                Ok::<_, RunnerError>(())
+            },
+        );
+        ended?;
         Ok(RunSummary { completed, reports, wall_s: wall.elapsed().as_secs_f64() })
     }
 }
@@ -814,6 +881,37 @@ mod tests {
         assert_eq!(runner.sim().unwrap().collisions, 0);
         let left = runner.finish(Duration::from_secs(1));
         assert!(left.kept.is_empty() && left.unsaved.is_empty(), "{left:?}");
+    }
+
+    #[test]
+    fn a_schedule_announces_each_round_waits_out_its_interval_and_ends_on_a_callbacks_error() {
+        let dir = tempfile::tempdir().unwrap();
+        let mut runner = kitchen_runner(dir.path());
+        let schedule = Schedule::new(2, Some(600.0)).unwrap();
+        let mut starts = Vec::new();
+        let mut ends = Vec::new();
+        let (completed, ended) = schedule.run_patrol(
+            &mut runner.patrol,
+            &runner.order,
+            |attempt, patrol| starts.push((attempt, patrol.backend().time_s())),
+            |(), report| {
+                ends.push((report.round, report.started_s, report.ended_s));
+                Ok::<_, RunnerError>(())
+            },
+        );
+        assert!(ended.is_ok() && completed == 2, "{ended:?}");
+        assert_eq!(starts.iter().map(|s| s.0).collect::<Vec<_>>(), [1, 2]);
+        assert_eq!(ends.iter().map(|e| e.0).collect::<Vec<_>>(), [1, 2]);
+        // The second round starts once the interval since the first one's start is over.
+        assert!(ends[0].2 - ends[0].1 < 600.0, "{ends:?}");
+        assert!(starts[1].1 - starts[0].1 >= 600.0 - 0.1, "{starts:?}");
+
+        // An error of the round's callback ends the schedule at once, the round counted.
+        let mut tried = 0;
+        let (completed, ended) =
+            schedule.run_patrol(&mut runner.patrol, &runner.order, |_, _| tried += 1, |(), _| Err(RunnerError::InvalidOption("stop here")));
+        assert!(matches!(ended, Err(RunnerError::InvalidOption("stop here"))) && (completed, tried) == (1, 1));
+        assert!(runner.finish(Duration::from_secs(1)).unsaved.is_empty());
     }
 
     #[test]

@@ -15,6 +15,11 @@
 //!   obstacle cell collides when its centre is inside it, a person when their circle overlaps
 //!   it), or, with `footprint: None`, the disc of `body_radius_m`.
 //!
+//! - Dock ([`DockBody`], none by default; set when a run docks with a final approach): the box of
+//!   the dock's contacts and marker board at the world's dock, which the LiDAR sees and the body
+//!   collides with (`dock`); the camera looks over it (it hides neither the marker nor a person).
+//!   Without it the dock is only a pose, as in the seeded runs before it existed.
+//!
 //! - Scene ([`SceneCamera`], none by default): something else the camera sees, e.g. the dock's
 //!   ArUco marker drawn by `omobot-dock` from the true pose; its frames (over the person photo
 //!   when one is in view) are returned whenever it has a line of sight to the camera.
@@ -34,6 +39,7 @@ use rand_distr::{Distribution, Normal};
 use crate::backend::{BackendError, Frame, RobotBackend};
 use crate::battery::Battery;
 use crate::costmap::Costmap;
+use crate::dock_body::DockBody;
 use crate::footprint::Footprint;
 use crate::images::ImageBank;
 use crate::landmarks::PersonState;
@@ -77,6 +83,9 @@ pub struct SimConfig {
     pub battery: Battery,
     /// Faults to inject (none by default).
     pub faults: FaultRates,
+    /// The dock as a physical object at the world's dock (`None`, the default: the dock is only a
+    /// pose; see [`SimBackend::set_dock_body`]).
+    pub dock_body: Option<DockBody>,
 }
 
 impl SimConfig {
@@ -102,6 +111,7 @@ impl SimConfig {
             start,
             battery: Battery::new(crate::battery::BatteryConfig::default(), soc),
             faults: FaultRates::NONE,
+            dock_body: None,
         })
     }
 
@@ -194,6 +204,8 @@ pub struct SimBackend {
     pub photos_shown: Vec<(f64, String)>,
     faults: Faults,
     scene: Option<Box<dyn SceneCamera>>,
+    /// The dock's box and the true dock pose `T_map_dock` it stands at.
+    dock_body: Option<(DockBody, Pose2)>,
 }
 
 fn ray_circle(o: (f64, f64), d: (f64, f64), c: (f64, f64, f64)) -> Option<f64> {
@@ -225,7 +237,7 @@ impl SimBackend {
             }
         }
         let setup = BackendError::Noise;
-        Ok(Self {
+        let mut sim = Self {
             encoder_noise: Normal::new(0.0, 0.01).map_err(setup)?,
             lidar_noise: Normal::new(0.0, config.lidar_noise_m.abs()).map_err(setup)?,
             photo_cache: std::collections::HashMap::new(),
@@ -246,8 +258,11 @@ impl SimBackend {
             trajectory: vec![(0.0, config.start.x_m, config.start.y_m, config.start.theta_rad)],
             photos_shown: Vec::new(),
             scene: None,
+            dock_body: None,
             config,
-        })
+        };
+        sim.set_dock_body(sim.config.dock_body);
+        Ok(sim)
     }
 
     /// The true pose `T_map_robot`.
@@ -264,6 +279,24 @@ impl SimBackend {
     pub fn with_scene(mut self, scene: Box<dyn SceneCamera>) -> Self {
         self.set_scene(scene);
         self
+    }
+
+    /// Puts the dock's box at the world's dock (`None`: removes it; nothing without a dock in the
+    /// world's landmarks): the LiDAR sees it and the body collides with it from now on.
+    pub fn set_dock_body(&mut self, body: Option<DockBody>) {
+        self.config.dock_body = body;
+        self.dock_body = body.zip(self.world.landmarks.dock.map(|q| q.pose()));
+    }
+
+    /// [`SimBackend::set_dock_body`] as a builder.
+    pub fn with_dock_body(mut self, body: Option<DockBody>) -> Self {
+        self.set_dock_body(body);
+        self
+    }
+
+    /// The dock's box, when the dock is a physical object ([`SimBackend::set_dock_body`]).
+    pub fn dock_body(&self) -> Option<&DockBody> {
+        self.dock_body.as_ref().map(|(b, _)| b)
     }
 
     /// The camera's model (its calibration or nominal field of view).
@@ -365,23 +398,34 @@ impl SimBackend {
         }
     }
 
+    /// Whether the body at `p` overlaps the dock's box (when there is one).
+    fn touches_dock(&self, p: &Pose2) -> bool {
+        self.dock_body.as_ref().is_some_and(|(body, dock)| match &self.config.footprint {
+            Some(f) => body.overlaps_footprint(dock, f, p),
+            None => body.overlaps_disc(dock, (p.x_m, p.y_m), self.config.body_radius_m),
+        })
+    }
+
     fn collides(&self, p: &Pose2) -> bool {
         let wall = match &self.config.footprint {
             Some(f) => f.collides(&self.truth_field, p.x_m, p.y_m, p.theta_rad, 0.0),
             None => self.truth_field.distance_at(p.x_m, p.y_m) < self.config.body_radius_m,
         };
-        wall || self.person_circles.iter().any(|&c| self.touches_circle(p, c))
+        wall || self.person_circles.iter().any(|&c| self.touches_circle(p, c)) || self.touches_dock(p)
     }
 
-    /// What a colliding body at `p` touches: a person (name, state, position), else `wall`.
+    /// What a colliding body at `p` touches: a person (name, state, position), the dock, else
+    /// `wall`.
     fn what_is_hit(&self, p: &Pose2) -> String {
-        self.world.people.iter().find(|person| person.circles().into_iter().any(|c| self.touches_circle(p, c))).map_or_else(
-            || "wall".to_string(),
-            |person| format!("{} ({:?} at {:.2}, {:.2})", person.name, person.state, person.x, person.y),
-        )
+        match self.world.people.iter().find(|person| person.circles().into_iter().any(|c| self.touches_circle(p, c))) {
+            Some(person) => format!("{} ({:?} at {:.2}, {:.2})", person.name, person.state, person.x, person.y),
+            None if self.touches_dock(p) => "dock".to_string(),
+            None => "wall".to_string(),
+        }
     }
 
-    /// Distance along a ray to the first wall or person, up to `max_m`.
+    /// Distance along a ray to the first wall, up to `max_m`; with `include_people` (the LiDAR),
+    /// to the first wall, person or the dock's box.
     fn cast(&self, o: (f64, f64), angle: f64, max_m: f64, include_people: bool) -> f64 {
         let d = (angle.cos(), angle.sin());
         let mut t = 0.0;
@@ -401,6 +445,11 @@ impl SimBackend {
                 if let Some(tp) = ray_circle(o, d, c) {
                     hit = hit.min(tp);
                 }
+            }
+            if let Some((body, dock)) = &self.dock_body
+                && let Some(tb) = body.ray_m(dock, o, angle)
+            {
+                hit = hit.min(tb);
             }
         }
         hit
@@ -556,5 +605,50 @@ impl RobotBackend for SimBackend {
 
     fn time_s(&self) -> f64 {
         self.time_s
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The built-in home without its person, the robot on the dock, noiseless LiDAR.
+    fn docked(body: Option<DockBody>) -> SimBackend {
+        let world = World { people: Vec::new(), ..World::builtin_home() };
+        let dock = world.landmarks.dock.unwrap().pose();
+        let config = SimConfig { dock_body: body, lidar_noise_m: 0.0, ..SimConfig::omobot(1, dock, 0.9).unwrap() };
+        SimBackend::new(world, ImageBank { upright: vec![], fallen: vec![] }, config).unwrap()
+    }
+
+    /// The nearest return within 2° of straight ahead, metres.
+    fn ahead_m(sim: &mut SimBackend) -> f64 {
+        let scan = sim.scan().unwrap().unwrap();
+        let k = scan.ranges_m.len() / 2;
+        scan.ranges_m[k - 2..=k + 2].iter().copied().filter(|r| r.is_finite()).fold(f64::INFINITY, f64::min)
+    }
+
+    #[test]
+    fn the_lidar_sees_the_dock_body_and_the_body_hits_it_only_when_there_is_one() {
+        // Without it: the wall 0.49 m ahead of the docked LiDAR; a 10 cm drive forward is free.
+        let mut plain = docked(None);
+        assert!((ahead_m(&mut plain) - 0.49).abs() < 0.04, "{}", ahead_m(&mut plain));
+        let fwd = BodyTwist { vx_m_s: 0.1, vy_m_s: 0.0, wz_rad_s: 0.0 };
+        for _ in 0..20 {
+            plain.step(&fwd, 0.05).unwrap();
+        }
+        assert_eq!(plain.collisions, 0);
+        // With it: the contacts 0.052 m ahead, and driving into them is a collision with the dock.
+        let mut sim = docked(Some(DockBody::omobot()));
+        assert_eq!(sim.dock_body(), Some(&DockBody::omobot()));
+        assert!((ahead_m(&mut sim) - 0.052).abs() < 1e-3, "{}", ahead_m(&mut sim));
+        for _ in 0..20 {
+            sim.step(&fwd, 0.05).unwrap();
+        }
+        assert!(sim.collisions >= 1);
+        assert_eq!(sim.collision_log[0].hit, "dock");
+        assert!(sim.true_pose().x_m > 0.58, "{:?}", sim.true_pose());
+        // Removed again: the wall.
+        sim.set_dock_body(None);
+        assert!(ahead_m(&mut sim) > 0.4);
     }
 }

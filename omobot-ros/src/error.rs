@@ -46,7 +46,10 @@ pub enum RosError {
     Setup(#[source] Box<omobot_patrol::RunnerError>),
     /// The patrol mission failed.
     #[error("patrol mission")]
-    Mission(#[source] omobot_patrol::MissionError),
+    Mission(#[from] omobot_patrol::MissionError),
+    /// The rounds' schedule is invalid (no round, an interval that is not positive).
+    #[error("round schedule")]
+    Schedule(#[source] Box<omobot_patrol::RunnerError>),
     /// A bag file could not be read or written.
     #[error("bag file {path}")]
     Io {

@@ -1,7 +1,7 @@
-//! The pose estimate the ROS side publishes and stamps events with: wheel odometry moves it,
-//! each LiDAR scan corrects it against the map's distance field (omobot-patrol's
-//! [`ScanMatcher`], as the mission localises). Used by `omobot replay` and the mission node
-//! (whose `map` → `odom` transform it gives).
+//! A pose estimate from a recording: wheel odometry moves it, each LiDAR scan corrects it
+//! against the map's distance field (omobot-patrol's [`ScanMatcher`], as the mission localises).
+//! Used by `omobot replay` to stamp a bag's events; the mission node runs none (it publishes the
+//! mission's own estimate, its `map` → `odom` transform chained with `compose` and `between`).
 
 use omobot_core::LaserScan;
 use omobot_drive::Pose2;

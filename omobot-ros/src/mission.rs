@@ -1,7 +1,8 @@
 //! The patrol mission as a ROS robot: [`MissionNode`] runs omobot-patrol's [`Patrol`] rounds
 //! (the same mission code, settings and world as `omobot patrol`) on the simulator or the
 //! robot's boards, and publishes what the robot senses and decides while the rounds run:
-//! `/scan`, `/odom`, `/tf` (`map` → `odom` from odometry plus scan matching), the latched
+//! `/scan`, `/odom`, `/tf` (`map` → `odom` from the mission's own estimate: odometry plus scan
+//! matching, as the patrol localises; the node runs no localisation of its own), the latched
 //! `/map`, the camera frames, the annotated frames and the round, fall and alert events. With a
 //! bag folder each round is also written as a ROS 1 bag (`round-N.bag`, the map first).
 //!
@@ -12,23 +13,24 @@
 //! courier is shut down and what is not delivered stays in the outbox ([`MissionSummary::shutdown`]).
 //!
 //! The mission runs on a blocking thread and drives its backend through a tap that hands every
-//! step, scan and frame to the publishing task over a bounded channel (a slow graph slows the
-//! simulator rather than queueing without bound); a stop (the caller's future, or a publishing
-//! failure) ends the running round at its next control step, the motors braked first.
+//! step (with the mission's estimate after it), scan and frame to the publishing task over a
+//! bounded channel (a slow graph slows the simulator rather than queueing without bound); a stop
+//! (the caller's future, or a publishing failure) ends the running round at its next control
+//! step, the motors braked first.
 
 use std::future::Future;
 use std::path::PathBuf;
-use std::sync::Arc;
 use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::{Arc, Mutex, PoisonError};
 use std::time::Duration;
 
 use image::RgbImage;
-use omobot_alert::{Alert, CourierEvent, Raised, ShutdownReport};
+use omobot_alert::{Alert, CourierAlerts, CourierEvent, Raised, ShutdownReport};
 use omobot_core::LaserScan;
 use omobot_drive::{BodyTwist, Pose2};
 use omobot_patrol::{
-    AlertRaiser, AlertSection, BackendError, Frame, Landmarks, MatcherConfig, MissionConfig, MissionError, OccupancyGrid, Patrol,
-    Perception, PerceptionError, RobotBackend, RoundControl, RoundOutcome, RoundReport,
+    AlertRaiser, AlertSection, BackendError, Frame, Landmarks, MissionConfig, MissionError, OccupancyGrid, Patrol, PatrolRunner,
+    Perception, PerceptionError, RobotBackend, RoundControl, RoundReport, Schedule,
 };
 use omobot_vision::{FallDetector, FrameDetection};
 use tokio::sync::mpsc;
@@ -36,13 +38,11 @@ use tokio::sync::mpsc;
 use crate::bag::BagWriter;
 use crate::convert;
 use crate::error::RosError;
-use crate::localise::Localiser;
+use crate::localise::{between, compose};
 use crate::msgs::nav_msgs;
-use crate::node::{FallEvent, RobotPublishers, connect, frames, publish, publish_and_record, tf_message, topics};
+use crate::node::{FallEvent, RobotPublishers, connect, frames, topics};
 
 mod alerts;
-
-use alerts::CourierAlerts;
 
 /// Items in flight from the mission thread to the publisher.
 const CHANNEL: usize = 64;
@@ -153,14 +153,16 @@ pub struct MissionSummary {
     pub shutdown: ShutdownReport,
     /// The rounds' bags.
     pub bags: Vec<RoundBag>,
-    /// The last pose estimate `T_map_base` of the publisher's localisation.
+    /// The mission's pose estimate `T_map_base` as last published (the start before any step).
     pub pose: Pose2,
 }
 
-/// What the mission thread hands to the publisher.
+/// What the mission thread hands to the publisher. `State` is a control step: odometry
+/// `T_odom_base` moving at `measured`, and the mission's estimate `T_map_base` after it
+/// (`map_odom`: `T_map_odom`, the two chained).
 enum Item {
     RoundStart { round: usize, t_s: f64 },
-    State { t_s: f64, odom: Pose2, measured: BodyTwist },
+    State { t_s: f64, odom: Pose2, measured: BodyTwist, estimate: Pose2, map_odom: Pose2 },
     Scan { t_s: f64, scan: LaserScan },
     Frame { t_s: f64, image: RgbImage },
     Judged { t_s: f64, event: FallEvent, annotated: RgbImage },
@@ -181,45 +183,122 @@ impl Clock {
     }
 }
 
-/// Hands items to the publisher; a publisher that is gone stops the mission.
+/// Hands items to the publisher; a publisher that is gone stops the mission. A control step's
+/// items are held until the mission reports its estimate after the step ([`Handoff::release`]),
+/// or until anything else is handed over (a step the mission did not localise after: a brake,
+/// a failed tick), so the publisher gets every item in the order it happened.
 #[derive(Clone)]
 struct Handoff {
     tx: mpsc::Sender<Item>,
     control: RoundControl,
+    /// The open step's items: its [`Item::State`] first, then its scan.
+    held: Arc<Mutex<Vec<Item>>>,
 }
 
 impl Handoff {
-    fn send(&self, item: Item) {
+    fn new(tx: mpsc::Sender<Item>, control: RoundControl) -> Self {
+        Self { tx, control, held: Arc::default() }
+    }
+
+    fn take_held(&self) -> Vec<Item> {
+        std::mem::take(&mut *self.held.lock().unwrap_or_else(PoisonError::into_inner))
+    }
+
+    fn push(&self, item: Item) {
         if self.tx.blocking_send(item).is_err() {
             self.control.request_stop();
         }
     }
+
+    /// Hands over the held items, then `item`.
+    fn send(&self, item: Item) {
+        self.flush();
+        self.push(item);
+    }
+
+    /// Hands over the held items (the open step's, as they are).
+    fn flush(&self) {
+        for item in self.take_held() {
+            self.push(item);
+        }
+    }
+
+    /// Opens a control step with its `state`: the held items of the last are handed over first.
+    fn open_step(&self, state: Item) {
+        self.flush();
+        self.held.lock().unwrap_or_else(PoisonError::into_inner).push(state);
+    }
+
+    /// `item` belongs to the open step (its scan): held with it, or handed over if none is open.
+    fn attach(&self, item: Item) {
+        let mut held = self.held.lock().unwrap_or_else(PoisonError::into_inner);
+        if held.is_empty() {
+            drop(held);
+            self.push(item);
+        } else {
+            held.push(item);
+        }
+    }
+
+    /// The mission's estimate `T_map_base` after the open step (`map_odom`: `T_map_odom` for it):
+    /// the step's items are handed over with it.
+    fn release(&self, t_map_base: Pose2, t_map_odom: Pose2) {
+        let mut held = self.take_held();
+        if let Some(Item::State { estimate, map_odom, .. }) = held.first_mut() {
+            *estimate = t_map_base;
+            *map_odom = t_map_odom;
+        }
+        for item in held {
+            self.push(item);
+        }
+    }
 }
 
-/// The mission's backend, every step, scan and frame also handed to the publisher.
+/// The mission's backend, every step (with the mission's estimate after it), scan and frame also
+/// handed to the publisher.
 struct Tap<B> {
     inner: B,
     out: Handoff,
     clock: Clock,
+    /// Wheel odometry `T_odom_base` (the identity at the start).
     odom: Pose2,
+    /// `T_map_odom` of the mission's last estimate (the start pose before any).
+    map_odom: Pose2,
+}
+
+impl<B> Tap<B> {
+    /// A tap on `inner` for a mission that starts at `start` (`T_map_base`).
+    fn new(inner: B, out: Handoff, clock: Clock, start: Pose2) -> Self {
+        Self { inner, out, clock, odom: Pose2::default(), map_odom: start }
+    }
 }
 
 impl<B: RobotBackend> RobotBackend for Tap<B> {
     fn step(&mut self, twist: &BodyTwist, dt_s: f64) -> Result<BodyTwist, BackendError> {
+        self.out.flush();
         let measured = self.inner.step(twist, dt_s)?;
         self.odom = self.odom.integrate(&measured, dt_s);
         let t_s = self.inner.time_s();
         self.clock.set(t_s);
-        self.out.send(Item::State { t_s, odom: self.odom, measured });
+        // Until the mission reports its estimate after the step: odometry from the last one.
+        let estimate = compose(&self.map_odom, &self.odom);
+        self.out.open_step(Item::State { t_s, odom: self.odom, measured, estimate, map_odom: self.map_odom });
         Ok(measured)
     }
 
     fn scan(&mut self) -> Result<Option<LaserScan>, BackendError> {
         let scan = self.inner.scan()?;
         if let Some(s) = &scan {
-            self.out.send(Item::Scan { t_s: self.inner.time_s(), scan: s.clone() });
+            self.out.attach(Item::Scan { t_s: self.inner.time_s(), scan: s.clone() });
         }
         Ok(scan)
+    }
+
+    fn localised(&mut self, t_map_robot: &Pose2) {
+        self.inner.localised(t_map_robot);
+        // `T_map_odom = T_map_base ∘ T_odom_base⁻¹`.
+        self.map_odom = compose(t_map_robot, &between(&self.odom, &Pose2::default()));
+        self.out.release(*t_map_robot, self.map_odom);
     }
 
     fn battery_voltage_v(&mut self) -> Result<f64, BackendError> {
@@ -322,11 +401,9 @@ impl<B: RobotBackend + Send + 'static> MissionNode<B> {
     /// outbox. An error that ends the run with alerts saved nowhere names them.
     pub async fn run(self, stop: impl Future<Output = ()>, mut on_event: impl FnMut(&FallEvent)) -> Result<MissionSummary, RosError> {
         let c = self.config.clone();
-        if c.rounds == 0 {
-            return Err(RosError::invalid("rounds", "at least one round is needed"));
-        }
-        if c.every_s.is_some_and(|s| !(s.is_finite() && s > 0.0)) || c.pace.is_some_and(|p| !(p.is_finite() && p > 0.0)) {
-            return Err(RosError::invalid("schedule", "the round interval and the pace must be positive"));
+        let schedule = Schedule::new(c.rounds, c.every_s).map_err(|e| RosError::Schedule(Box::new(e)))?;
+        if c.pace.is_some_and(|p| !(p.is_finite() && p > 0.0)) {
+            return Err(RosError::invalid("pace", "the pace must be positive"));
         }
         if !(0.0..=MAX_ALERT_GRACE_S).contains(&c.alert_grace_s) {
             return Err(RosError::invalid("alert grace", format!("{} s (0 to {MAX_ALERT_GRACE_S} s)", c.alert_grace_s)));
@@ -342,21 +419,17 @@ impl<B: RobotBackend + Send + 'static> MissionNode<B> {
         let (courier, route) = c.alerts.start(&c.out_dir, c.fallback_outbox.as_deref(), None).map_err(RosError::setup)?;
         let courier_alerts = CourierAlerts::new(courier.handle(), route);
         let nh = connect(&c.master_uri, &c.node_name).await?;
-        let out = RobotPublishers::advertise(&nh).await?;
-        let mut localiser =
-            Localiser::new(self.start, MatcherConfig { lidar_offset_m: self.mission.safety.lidar_offset_m, ..MatcherConfig::default() });
-        localiser.set_map(&self.map, &self.mission.costmap);
+        let mut out = RobotPublishers::advertise(&nh, self.mission.safety.lidar_offset_m, c.camera_offset_m).await?;
         let t0_s = omobot_alert::now_unix_s();
         let began_s = self.backend.time_s();
         let map_msg = convert::grid_to_ros(&self.map, frames::MAP, t0_s);
-        publish(&out.map, topics::MAP, &map_msg).await?;
+        out.map(&map_msg, t0_s).await?;
 
-        let lidar_offset_m = self.mission.safety.lidar_offset_m;
         let control = RoundControl::new();
         let (tx, rx) = mpsc::channel(CHANNEL);
-        let handoff = Handoff { tx, control: control.clone() };
+        let handoff = Handoff::new(tx, control.clone());
         let clock = Clock::default();
-        let tap = Tap { inner: self.backend, out: handoff.clone(), clock: clock.clone(), odom: Pose2::default() };
+        let tap = Tap::new(self.backend, handoff.clone(), clock.clone(), self.start);
         let raiser = EventAlerts { alerts: courier_alerts.clone(), out: handoff.clone(), clock: clock.clone() };
         let mut patrol = Patrol::new(tap, self.map, self.landmarks, self.mission, self.start).with_alert_raiser(raiser);
         if let Some(detector) = self.detector {
@@ -364,20 +437,17 @@ impl<B: RobotBackend + Send + 'static> MissionNode<B> {
         }
         patrol.set_control(control.clone());
         patrol.set_pace(c.pace);
-        let rounds = c.rounds;
-        let every_s = c.every_s;
-        let mission = tokio::task::spawn_blocking(move || run_rounds(&mut patrol, &order, rounds, every_s, &handoff, &courier_alerts));
+        let mission = tokio::task::spawn_blocking(move || run_rounds(&mut patrol, &order, &schedule, &handoff, &courier_alerts));
 
         let mut publisher = Publishing {
             c: &c,
-            out: &out,
-            localiser,
-            lidar_offset_m,
+            out,
+            estimate: self.start,
             map_msg,
             t0_s,
             began_s,
-            bag: None,
-            bag_round: None,
+            bag_file: None,
+            rounds: RoundEvents::default(),
             summary: MissionSummary::default(),
         };
         let published = {
@@ -420,66 +490,122 @@ impl<B: RobotBackend + Send + 'static> MissionNode<B> {
         let mut summary = publisher.summary;
         summary.completed = completed;
         summary.stopped = stopped;
-        summary.pose = publisher.localiser.pose();
+        summary.pose = publisher.estimate;
         summary.deliveries = deliveries;
         summary.shutdown = shutdown;
         Ok(summary)
     }
 }
 
-/// The rounds on the mission thread: `rounds` completed ones (at most four times as many
-/// tried), each announced to the publisher, each round's closing alerts stored in the outbox
-/// before the publisher hears of them; `(completed, stopped)`.
+/// The rounds on the mission thread, on `schedule` ([`Schedule::run_patrol`]): each announced to
+/// the publisher, each round's closing alerts stored in the outbox before the publisher hears of
+/// them; `(completed, stopped)`.
 fn run_rounds<B: RobotBackend>(
     patrol: &mut Patrol<B>,
     order: &[String],
-    rounds: usize,
-    every_s: Option<f64>,
+    schedule: &Schedule,
     out: &Handoff,
     alerts: &CourierAlerts,
 ) -> Result<(usize, bool), RosError> {
-    let mut completed = 0;
-    let mut attempts = 0;
-    while completed < rounds && attempts < rounds * 4 {
-        attempts += 1;
-        out.send(Item::RoundStart { round: attempts, t_s: patrol.backend().time_s() });
-        let report = match patrol.run_round(order) {
-            Ok(report) => report,
-            Err(MissionError::Stopped { .. }) => return Ok((completed, true)),
-            Err(e) => return Err(RosError::Mission(e)),
-        };
-        if report.outcome != RoundOutcome::AbortedForBattery {
-            completed += 1;
-        }
-        let elapsed_s = report.ended_s - report.started_s;
-        let raised = alerts.raise_round(&report);
-        out.send(Item::RoundEnd { report: Box::new(report), alerts: raised });
-        if completed < rounds
-            && let Some(every_s) = every_s
-        {
-            match patrol.wait((every_s - elapsed_s).max(0.0)) {
-                Ok(()) | Err(MissionError::Backend(_)) => {}
-                Err(MissionError::Stopped { .. }) => return Ok((completed, true)),
-                Err(e) => return Err(RosError::Mission(e)),
-            }
-        }
+    let (completed, ended) = schedule.run_patrol(
+        patrol,
+        order,
+        |round, patrol| out.send(Item::RoundStart { round, t_s: patrol.backend().time_s() }),
+        |(), report| {
+            let raised = PatrolRunner::raise_round_alerts(alerts, &report);
+            out.send(Item::RoundEnd { report: Box::new(report), alerts: raised });
+            Ok::<_, RosError>(())
+        },
+    );
+    // A step the mission did not localise after (the brake of a stopped round) is published too.
+    out.flush();
+    match ended {
+        Ok(()) => Ok((completed, false)),
+        Err(RosError::Mission(MissionError::Stopped { .. })) => Ok((completed, true)),
+        Err(e) => Err(e),
     }
-    Ok((completed, false))
+}
+
+/// The events of the mission's rounds: each carries the round the last announcement
+/// ([`Item::RoundStart`]) opened, whatever the bag settings; none between rounds.
+#[derive(Debug, Default)]
+struct RoundEvents {
+    round: Option<usize>,
+}
+
+impl RoundEvents {
+    /// Round `round` starts at `t_s`: its `round_start` event.
+    fn start(&mut self, round: usize, t_s: f64, pose: Option<[f64; 3]>) -> FallEvent {
+        self.round = Some(round);
+        let mut event = FallEvent::round("round_start", t_s);
+        event.round = self.round;
+        event.pose = pose;
+        event
+    }
+
+    /// A judged frame's event, stamped `t_s`.
+    fn judged(&self, mut event: FallEvent, t_s: f64, pose: Option<[f64; 3]>) -> FallEvent {
+        event.t_s = t_s;
+        event.pose = pose;
+        event.round = self.round;
+        event
+    }
+
+    /// The `fall_alert` event of a fall alert raised the moment it was confirmed (`raised`: what
+    /// the outbox did with it).
+    fn fall_alert(&self, alert: &Alert, raised: &Result<Raised, String>, t_s: f64, pose: Option<[f64; 3]>) -> Result<FallEvent, RosError> {
+        let mut event = FallEvent::round("fall_alert", t_s);
+        event.pose = pose;
+        event.round = self.round;
+        event.detail = Some(alerts::detail(alert, raised)?);
+        Ok(event)
+    }
+
+    /// The round of `report` ended at `t_s`: an `alert` event for each of its closing alerts
+    /// (already in the outbox), then its `round_end` event; no round is open after it.
+    fn end(
+        &mut self,
+        report: &RoundReport,
+        closing: &[(Alert, Result<Raised, String>)],
+        t_s: f64,
+        pose: Option<[f64; 3]>,
+    ) -> Result<Vec<FallEvent>, RosError> {
+        self.round = None;
+        let mut events = Vec::with_capacity(closing.len() + 1);
+        for (alert, raised) in closing {
+            let mut event = FallEvent::round("alert", t_s);
+            event.round = Some(report.round);
+            event.detail = Some(alerts::detail(alert, raised)?);
+            events.push(event);
+        }
+        let mut event = FallEvent::round("round_end", t_s);
+        event.round = Some(report.round);
+        event.pose = pose;
+        event.detail = Some(serde_json::json!({
+            "outcome": report.outcome.name(),
+            "needs_human": report.outcome.needs_human(),
+            "distance_m": report.distance_m,
+            "duration_s": report.ended_s - report.started_s,
+        }));
+        events.push(event);
+        Ok(events)
+    }
 }
 
 /// The publishing side of a run.
 struct Publishing<'a> {
     c: &'a MissionNodeConfig,
-    out: &'a RobotPublishers,
-    localiser: Localiser,
-    lidar_offset_m: (f64, f64),
+    /// The publishers, and the open round's bag.
+    out: RobotPublishers,
+    /// The mission's estimate `T_map_base` after the last step published.
+    estimate: Pose2,
     map_msg: nav_msgs::OccupancyGrid,
     t0_s: f64,
     began_s: f64,
-    /// The open round's bag.
-    bag: Option<BagWriter>,
-    /// Its round and file.
-    bag_round: Option<(usize, PathBuf)>,
+    /// The open round's bag: its round and file.
+    bag_file: Option<(usize, PathBuf)>,
+    /// The round the events belong to.
+    rounds: RoundEvents,
     summary: MissionSummary,
 }
 
@@ -489,15 +615,15 @@ impl Publishing<'_> {
         self.t0_s + (t_s - self.began_s)
     }
 
-    /// The pose estimate as an event's `pose`.
+    /// The mission's estimate as an event's `pose`.
     fn pose(&self) -> Option<[f64; 3]> {
-        let p = self.localiser.pose();
+        let p = self.estimate;
         Some([p.x_m, p.y_m, p.theta_rad])
     }
 
     /// Publishes an event at wall time `t_s` (and writes it into the bag).
     async fn event(&mut self, event: &FallEvent, t_s: f64, on_event: &mut impl FnMut(&FallEvent)) -> Result<(), RosError> {
-        publish_and_record(&mut self.bag, &self.out.events, topics::EVENTS, t_s, &event.to_msg()?).await?;
+        self.out.event(event, t_s).await?;
         on_event(event);
         Ok(())
     }
@@ -513,7 +639,7 @@ impl Publishing<'_> {
 
     /// Closes the open bag, if any.
     fn close_bag(&mut self) -> Result<(), RosError> {
-        if let (Some(bag), Some((round, path))) = (self.bag.take(), self.bag_round.take()) {
+        if let (Some(bag), Some((round, path))) = (self.out.bag.take(), self.bag_file.take()) {
             let messages = bag.finish()?;
             self.summary.bags.push(RoundBag { round, path, messages });
         }
@@ -529,56 +655,44 @@ impl Publishing<'_> {
                     let path = dir.join(format!("round-{round}.bag"));
                     let mut bag = BagWriter::create(&path)?;
                     bag.write_latched(topics::MAP, t_s, &self.map_msg)?;
-                    self.bag = Some(bag);
-                    self.bag_round = Some((round, path));
+                    self.out.bag = Some(bag);
+                    self.bag_file = Some((round, path));
                 }
-                let mut event = FallEvent::round("round_start", t_s);
-                event.round = Some(round);
-                event.pose = self.pose();
+                let pose = self.pose();
+                let event = self.rounds.start(round, t_s, pose);
                 self.event(&event, t_s, on_event).await?;
             }
-            Item::State { t_s, odom, measured } => {
+            Item::State { t_s, odom, measured, estimate, map_odom } => {
                 let t_s = self.stamp(t_s);
-                self.localiser.odometry(&odom);
-                let msg = convert::odometry(&odom, &measured, frames::ODOM, frames::BASE, t_s);
-                publish_and_record(&mut self.bag, &self.out.odom, topics::ODOM, t_s, &msg).await?;
-                let tf = tf_message(&self.localiser.map_to_odom(), &odom, self.lidar_offset_m, self.c.camera_offset_m, t_s);
-                publish_and_record(&mut self.bag, &self.out.tf, topics::TF, t_s, &tf).await?;
+                self.estimate = estimate;
+                self.out.state(&map_odom, &odom, &measured, t_s).await?;
                 self.summary.steps += 1;
             }
             Item::Scan { t_s, scan } => {
                 let t_s = self.stamp(t_s);
-                self.localiser.scan(&scan);
-                let msg = convert::scan_to_ros(&scan, frames::LASER, t_s, SCAN_PERIOD_S);
-                publish_and_record(&mut self.bag, &self.out.scan, topics::SCAN, t_s, &msg).await?;
+                self.out.scan(&scan, t_s, SCAN_PERIOD_S).await?;
                 self.summary.scans += 1;
             }
             Item::Frame { t_s, image } => {
                 let t_s = self.stamp(t_s);
-                let msg = convert::rgb_into_image(image, frames::CAMERA, t_s);
-                publish_and_record(&mut self.bag, &self.out.camera, topics::CAMERA, t_s, &msg).await?;
+                self.out.camera(image, t_s).await?;
                 self.summary.frames += 1;
             }
-            Item::Judged { t_s, mut event, annotated } => {
+            Item::Judged { t_s, event, annotated } => {
                 let t_s = self.stamp(t_s);
-                event.t_s = t_s;
-                event.pose = self.pose();
-                event.round = self.bag_round.as_ref().map(|(r, _)| *r).or(event.round);
+                let pose = self.pose();
+                let event = self.rounds.judged(event, t_s, pose);
                 self.summary.judged += 1;
                 if event.event == "fall" {
                     self.summary.falls += 1;
                 }
-                self.event(&event, t_s, on_event).await?;
-                let msg = convert::rgb_into_image(annotated, frames::CAMERA, t_s);
-                publish_and_record(&mut self.bag, &self.out.annotated, topics::ANNOTATED, t_s, &msg).await?;
+                self.out.judged(&event, annotated, t_s).await?;
+                on_event(&event);
             }
             Item::FallAlert { t_s, alert } => {
                 let t_s = self.stamp(t_s);
                 let (alert, raised) = *alert;
-                let mut event = FallEvent::round("fall_alert", t_s);
-                event.pose = self.pose();
-                event.round = self.bag_round.as_ref().map(|(r, _)| *r);
-                event.detail = Some(alerts::detail(&alert, &raised)?);
+                let event = self.rounds.fall_alert(&alert, &raised, t_s, self.pose())?;
                 self.summary.alerts += 1;
                 self.summary.raised.push((alert, raised));
                 self.event(&event, t_s, on_event).await?;
@@ -586,29 +700,136 @@ impl Publishing<'_> {
             Item::RoundEnd { report, alerts: closing } => {
                 let t_s = self.stamp(report.ended_s);
                 // The round's alerts that were not raised at once (every alert needing a human),
-                // already in the outbox.
-                for (alert, raised) in closing {
-                    let mut event = FallEvent::round("alert", t_s);
-                    event.round = Some(report.round);
-                    event.detail = Some(alerts::detail(&alert, &raised)?);
-                    self.summary.alerts += 1;
-                    self.summary.raised.push((alert, raised));
-                    self.event(&event, t_s, on_event).await?;
+                // already in the outbox, then the round's end.
+                let events = self.rounds.end(&report, &closing, t_s, self.pose())?;
+                self.summary.alerts += closing.len() as u64;
+                self.summary.raised.extend(closing);
+                for event in &events {
+                    self.event(event, t_s, on_event).await?;
                 }
-                let mut event = FallEvent::round("round_end", t_s);
-                event.round = Some(report.round);
-                event.pose = self.pose();
-                event.detail = Some(serde_json::json!({
-                    "outcome": report.outcome.name(),
-                    "needs_human": report.outcome.needs_human(),
-                    "distance_m": report.distance_m,
-                    "duration_s": report.ended_s - report.started_s,
-                }));
-                self.event(&event, t_s, on_event).await?;
                 self.close_bag()?;
                 self.summary.reports.push(*report);
             }
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use omobot_alert::AlertKind;
+    use omobot_patrol::{ImageBank, RoundOutcome, SimBackend, SimConfig, World};
+
+    use super::*;
+
+    /// What the publisher got so far, by kind: `S` a state (with its estimate), `L` a scan.
+    fn received(rx: &mut mpsc::Receiver<Item>) -> Vec<(char, Option<Pose2>)> {
+        std::iter::from_fn(|| rx.try_recv().ok())
+            .map(|item| match item {
+                Item::State { estimate, .. } => ('S', Some(estimate)),
+                Item::Scan { .. } => ('L', None),
+                Item::RoundStart { .. } => ('R', None),
+                _ => ('?', None),
+            })
+            .collect()
+    }
+
+    /// The publisher gets each step with the mission's estimate after it (its scan after it), and
+    /// `map` → `odom` chains with the odometry to that estimate; a step the mission does not
+    /// localise after is handed over as soon as anything else is, moved by the odometry.
+    #[test]
+    fn each_step_is_handed_over_with_the_missions_estimate_after_it() {
+        let world = World { people: Vec::new(), ..World::builtin_home() };
+        let start = world.landmarks.dock.unwrap().pose();
+        let sim = SimBackend::new(world, ImageBank::default(), SimConfig::omobot(1, start, 0.9).unwrap()).unwrap();
+        let (tx, mut rx) = mpsc::channel(CHANNEL);
+        let out = Handoff::new(tx, RoundControl::new());
+        let mut tap = Tap::new(sim, out.clone(), Clock::default(), start);
+        let forward = BodyTwist { vx_m_s: 0.2, vy_m_s: 0.0, wz_rad_s: 0.0 };
+        tap.step(&forward, 0.05).unwrap();
+        assert!(tap.scan().unwrap().is_some());
+        // Held until the mission says where it is.
+        assert!(received(&mut rx).is_empty());
+        let estimate = Pose2::new(start.x_m + 0.03, start.y_m - 0.01, start.theta_rad + 0.02);
+        tap.localised(&estimate);
+        let mut got = std::iter::from_fn(|| rx.try_recv().ok());
+        let Some(Item::State { odom, estimate: e, map_odom, .. }) = got.next() else { panic!("a state first") };
+        assert_eq!(e, estimate);
+        let chained = compose(&map_odom, &odom);
+        assert!(
+            chained.distance_m(&estimate) < 1e-12 && omobot_core::wrap_to_pi(chained.theta_rad - estimate.theta_rad).abs() < 1e-12,
+            "{chained:?}"
+        );
+        assert!(matches!(got.next(), Some(Item::Scan { .. })));
+        assert!(got.next().is_none());
+
+        // A step without an estimate after it (a brake): odometry from the last estimate, handed
+        // over before the next item, whoever sends it.
+        tap.step(&BodyTwist::default(), 0.05).unwrap();
+        assert!(received(&mut rx).is_empty());
+        out.send(Item::RoundStart { round: 2, t_s: 1.0 });
+        let got = received(&mut rx);
+        assert_eq!(got.iter().map(|g| g.0).collect::<String>(), "SR");
+        let dead_reckoned = got[0].1.unwrap();
+        assert!(dead_reckoned.distance_m(&estimate) > 0.0 && dead_reckoned.distance_m(&estimate) < 0.02, "{dead_reckoned:?}");
+        tap.step(&BodyTwist::default(), 0.05).unwrap();
+        out.flush();
+        assert_eq!(received(&mut rx).len(), 1);
+    }
+
+    /// A judged frame's event as the perception hands it over: no round, no pose.
+    fn judged_fall() -> FallEvent {
+        FallEvent {
+            event: "fall".into(),
+            persons: 1,
+            fallen: 1,
+            best_score: 0.9,
+            frame_id: frames::CAMERA.into(),
+            ..FallEvent::round("", 0.0)
+        }
+    }
+
+    /// Regression: without `--bag-dir` the fall, fall-alert and frame events carried no round (it
+    /// was read from the open round's bag); it comes from the round's announcement.
+    #[test]
+    fn events_carry_the_round_without_a_bag_dir() {
+        let mut rounds = RoundEvents::default();
+        let pose = Some([1.0, 2.0, 0.5]);
+        let start = rounds.start(2, 10.0, pose);
+        assert_eq!((start.event.as_str(), start.round, start.pose), ("round_start", Some(2), pose));
+        let judged = rounds.judged(judged_fall(), 11.0, pose);
+        assert_eq!((judged.event.as_str(), judged.round, judged.t_s, judged.pose), ("fall", Some(2), 11.0, pose));
+        let alert = Alert::new(AlertKind::Fall, 1.0e9);
+        let fall = rounds.fall_alert(&alert, &Err("no folder".into()), 12.0, pose).unwrap();
+        assert_eq!((fall.event.as_str(), fall.round, fall.pose), ("fall_alert", Some(2), pose));
+        assert_eq!(fall.detail.as_ref().unwrap()["kept"], false);
+
+        let report = RoundReport {
+            round: 2,
+            outcome: RoundOutcome::PersonNotFound,
+            started_s: 0.0,
+            ended_s: 13.0,
+            visits: Vec::new(),
+            unreachable: Vec::new(),
+            frames: Vec::new(),
+            events: Vec::new(),
+            trajectory: Vec::new(),
+            battery_v: (12.0, 11.9),
+            charged_s: 0.0,
+            distance_m: 4.0,
+            decisive_png: None,
+            fall_alert: None,
+            fall_alert_raised: None,
+            stranded: None,
+        };
+        let closing = vec![(Alert::new(AlertKind::PersonNotFound, 1.0e9), Err("no folder".to_string()))];
+        let end = rounds.end(&report, &closing, 13.0, pose).unwrap();
+        let names: Vec<(&str, Option<usize>)> = end.iter().map(|e| (e.event.as_str(), e.round)).collect();
+        assert_eq!(names, [("alert", Some(2)), ("round_end", Some(2))]);
+        assert_eq!(end[1].detail.as_ref().unwrap()["outcome"], "person_not_found");
+        // Between rounds no round is open.
+        assert_eq!(rounds.judged(judged_fall(), 14.0, pose).round, None);
+        assert_eq!(rounds.start(3, 15.0, None).round, Some(3));
+        assert_eq!(rounds.judged(judged_fall(), 16.0, None).round, Some(3));
     }
 }

@@ -401,21 +401,30 @@ impl<B: RobotBackend> std::fmt::Debug for SimNode<B> {
     }
 }
 
-/// The publishers of a robot node (the `/cmd_vel` node and the mission node alike): the latched
-/// map, scans, odometry, TF, camera and annotated frames, events.
+/// What a robot node (the `/cmd_vel` node and the mission node alike) publishes, each step the
+/// same way: the latched map, scans, odometry, TF, camera and annotated frames, events; every
+/// message also written into the bag being recorded, when one is open. The LiDAR and camera
+/// mounts give the body's transforms.
 pub(crate) struct RobotPublishers {
-    pub(crate) map: Publisher<nav_msgs::OccupancyGrid>,
-    pub(crate) scan: Publisher<sensor_msgs::LaserScan>,
-    pub(crate) odom: Publisher<nav_msgs::Odometry>,
-    pub(crate) tf: Publisher<tf2_msgs::TFMessage>,
-    pub(crate) camera: Publisher<sensor_msgs::Image>,
-    pub(crate) annotated: Publisher<sensor_msgs::Image>,
-    pub(crate) events: Publisher<std_msgs::String>,
+    map: Publisher<nav_msgs::OccupancyGrid>,
+    scan: Publisher<sensor_msgs::LaserScan>,
+    odom: Publisher<nav_msgs::Odometry>,
+    tf: Publisher<tf2_msgs::TFMessage>,
+    camera: Publisher<sensor_msgs::Image>,
+    annotated: Publisher<sensor_msgs::Image>,
+    events: Publisher<std_msgs::String>,
+    /// The bag being recorded (none: the messages are only published).
+    pub(crate) bag: Option<BagWriter>,
+    /// LiDAR position in the body frame (x, y), metres.
+    laser_offset_m: (f64, f64),
+    /// Camera position in the body frame (x forward), metres.
+    camera_offset_m: f64,
 }
 
 impl RobotPublishers {
-    /// Advertises every topic of a robot node on `nh` (the map latched).
-    pub(crate) async fn advertise(nh: &NodeHandle) -> Result<Self, RosError> {
+    /// Advertises every topic of a robot node on `nh` (the map latched), no bag open; the LiDAR
+    /// sits at `laser_offset_m` on the body, the camera `camera_offset_m` ahead.
+    pub(crate) async fn advertise(nh: &NodeHandle, laser_offset_m: (f64, f64), camera_offset_m: f64) -> Result<Self, RosError> {
         Ok(Self {
             map: advertise(nh, topics::MAP, true).await?,
             scan: advertise(nh, topics::SCAN, false).await?,
@@ -424,30 +433,66 @@ impl RobotPublishers {
             camera: advertise(nh, topics::CAMERA, false).await?,
             annotated: advertise(nh, topics::ANNOTATED, false).await?,
             events: advertise(nh, topics::EVENTS, false).await?,
+            bag: None,
+            laser_offset_m,
+            camera_offset_m,
         })
     }
-}
 
-/// The publishers of a [`SimNode`], and the bag it records to.
-struct Outputs {
-    publishers: RobotPublishers,
-    bag: Option<BagWriter>,
-}
-
-/// Publishes `msg` on `topic` and writes it into the bag being recorded, if one is open (the one
-/// way the nodes send: the `/cmd_vel` node's run and the mission's rounds).
-pub(crate) async fn publish_and_record<T: roslibrust::RosMessageType>(
-    bag: &mut Option<BagWriter>,
-    publisher: &Publisher<T>,
-    topic: &str,
-    t_s: f64,
-    msg: &T,
-) -> Result<(), RosError> {
-    publish(publisher, topic, msg).await?;
-    if let Some(bag) = bag {
-        bag.write(topic, t_s, msg)?;
+    /// Publishes `msg` on `topic` and writes it into the bag, if one is open (the one way the
+    /// nodes send).
+    async fn send<T: roslibrust::RosMessageType>(
+        bag: &mut Option<BagWriter>,
+        publisher: &Publisher<T>,
+        topic: &str,
+        t_s: f64,
+        msg: &T,
+    ) -> Result<(), RosError> {
+        publish(publisher, topic, msg).await?;
+        if let Some(bag) = bag {
+            bag.write(topic, t_s, msg)?;
+        }
+        Ok(())
     }
-    Ok(())
+
+    /// The map (latched).
+    pub(crate) async fn map(&mut self, msg: &nav_msgs::OccupancyGrid, t_s: f64) -> Result<(), RosError> {
+        Self::send(&mut self.bag, &self.map, topics::MAP, t_s, msg).await
+    }
+
+    /// One control step: the odometry `odom` (`T_odom_base`, moving at `measured`) and the
+    /// transforms `map` → `odom` (`map_odom`) → `base_link` → `laser`, `camera`.
+    pub(crate) async fn state(&mut self, map_odom: &Pose2, odom: &Pose2, measured: &BodyTwist, t_s: f64) -> Result<(), RosError> {
+        let msg = convert::odometry(odom, measured, frames::ODOM, frames::BASE, t_s);
+        Self::send(&mut self.bag, &self.odom, topics::ODOM, t_s, &msg).await?;
+        let tf = tf_message(map_odom, odom, self.laser_offset_m, self.camera_offset_m, t_s);
+        Self::send(&mut self.bag, &self.tf, topics::TF, t_s, &tf).await
+    }
+
+    /// A LiDAR turn (`scan_time_s`: the turn's period).
+    pub(crate) async fn scan(&mut self, scan: &LaserScan, t_s: f64, scan_time_s: f64) -> Result<(), RosError> {
+        let msg = convert::scan_to_ros(scan, frames::LASER, t_s, scan_time_s);
+        Self::send(&mut self.bag, &self.scan, topics::SCAN, t_s, &msg).await
+    }
+
+    /// A camera frame (its pixels move into the message).
+    pub(crate) async fn camera(&mut self, image: RgbImage, t_s: f64) -> Result<(), RosError> {
+        let msg = convert::rgb_into_image(image, frames::CAMERA, t_s);
+        Self::send(&mut self.bag, &self.camera, topics::CAMERA, t_s, &msg).await
+    }
+
+    /// An event.
+    pub(crate) async fn event(&mut self, event: &FallEvent, t_s: f64) -> Result<(), RosError> {
+        Self::send(&mut self.bag, &self.events, topics::EVENTS, t_s, &event.to_msg()?).await
+    }
+
+    /// A judged camera frame: its event, then the frame annotated with the detector's boxes,
+    /// keypoints and verdicts (its pixels move into the message).
+    pub(crate) async fn judged(&mut self, event: &FallEvent, annotated: RgbImage, t_s: f64) -> Result<(), RosError> {
+        self.event(event, t_s).await?;
+        let msg = convert::rgb_into_image(annotated, frames::CAMERA, t_s);
+        Self::send(&mut self.bag, &self.annotated, topics::ANNOTATED, t_s, &msg).await
+    }
 }
 
 impl<B: RobotBackend> SimNode<B> {
@@ -469,8 +514,8 @@ impl<B: RobotBackend> SimNode<B> {
             return Err(RosError::invalid("rate", format!("{} Hz (0 to 1000)", c.rate_hz)));
         }
         let nh = connect(&c.master_uri, &c.node_name).await?;
-        let mut out =
-            Outputs { publishers: RobotPublishers::advertise(&nh).await?, bag: c.bag.as_deref().map(BagWriter::create).transpose()? };
+        let mut out = RobotPublishers::advertise(&nh, c.laser_offset_m, c.camera_offset_m).await?;
+        out.bag = c.bag.as_deref().map(BagWriter::create).transpose()?;
         let (cmd_tx, cmd_rx) = watch::channel::<Option<(BodyTwist, tokio::time::Instant)>>(None);
         if c.cmd_vel {
             let mut sub = nh
@@ -485,9 +530,9 @@ impl<B: RobotBackend> SimNode<B> {
         }
         let t0_s = omobot_alert::now_unix_s();
         let map_msg = convert::grid_to_ros(&self.map, frames::MAP, t0_s);
-        publish_and_record(&mut out.bag, &out.publishers.map, topics::MAP, t0_s, &map_msg).await?;
+        out.map(&map_msg, t0_s).await?;
         let start = FallEvent::round("round_start", t0_s);
-        publish_and_record(&mut out.bag, &out.publishers.events, topics::EVENTS, t0_s, &start.to_msg()?).await?;
+        out.event(&start, t0_s).await?;
         on_event(&start);
 
         let dt_s = 1.0 / c.rate_hz;
@@ -513,10 +558,10 @@ impl<B: RobotBackend> SimNode<B> {
             odom = odom.integrate(&measured, dt_s);
             summary.steps += 1;
             let t_s = t0_s + (self.backend.time_s() - began);
-            publish_state(&c, &mut out, &odom, &measured, t_s).await?;
+            // No localisation runs here: `map` → `odom` is the start.
+            out.state(&c.start, &odom, &measured, t_s).await?;
             if let Some(scan) = self.backend.scan().map_err(RosError::Backend)? {
-                let msg = convert::scan_to_ros(&scan, frames::LASER, t_s, dt_s);
-                publish_and_record(&mut out.bag, &out.publishers.scan, topics::SCAN, t_s, &msg).await?;
+                out.scan(&scan, t_s, dt_s).await?;
                 summary.scans += 1;
                 if let Some(frame) = self.backend.capture().map_err(RosError::Backend)? {
                     summary.frames += 1;
@@ -529,26 +574,22 @@ impl<B: RobotBackend> SimNode<B> {
                         }
                         None => None,
                     };
-                    // The frame's pixels move into the message.
-                    let msg = convert::rgb_into_image(frame.image, frames::CAMERA, t_s);
-                    publish_and_record(&mut out.bag, &out.publishers.camera, topics::CAMERA, t_s, &msg).await?;
+                    out.camera(frame.image, t_s).await?;
                     if let Some((detection, picture)) = judged {
                         let mut event = FallEvent::of_detection(&detection, frames::CAMERA, t_s);
                         event.pose = Some([odom.x_m, odom.y_m, odom.theta_rad]);
                         if detection.verdict() == Some(true) {
                             summary.falls += 1;
                         }
-                        publish_and_record(&mut out.bag, &out.publishers.events, topics::EVENTS, t_s, &event.to_msg()?).await?;
+                        out.judged(&event, picture, t_s).await?;
                         on_event(&event);
-                        let msg = convert::rgb_into_image(picture, frames::CAMERA, t_s);
-                        publish_and_record(&mut out.bag, &out.publishers.annotated, topics::ANNOTATED, t_s, &msg).await?;
                     }
                 }
             }
         }
         let t_end = t0_s + (self.backend.time_s() - began);
         let end = FallEvent::round("round_end", t_end);
-        publish_and_record(&mut out.bag, &out.publishers.events, topics::EVENTS, t_end, &end.to_msg()?).await?;
+        out.event(&end, t_end).await?;
         on_event(&end);
         summary.odom = odom;
         if let Some(bag) = out.bag.take() {
@@ -558,23 +599,9 @@ impl<B: RobotBackend> SimNode<B> {
     }
 }
 
-/// Publishes the odometry and the transforms `map` → `odom` → `base_link` → `laser`, `camera`.
-async fn publish_state(c: &SimNodeConfig, out: &mut Outputs, odom: &Pose2, measured: &BodyTwist, t_s: f64) -> Result<(), RosError> {
-    let msg = convert::odometry(odom, measured, frames::ODOM, frames::BASE, t_s);
-    publish_and_record(&mut out.bag, &out.publishers.odom, topics::ODOM, t_s, &msg).await?;
-    let tf = tf_message(&c.start, odom, c.laser_offset_m, c.camera_offset_m, t_s);
-    publish_and_record(&mut out.bag, &out.publishers.tf, topics::TF, t_s, &tf).await
-}
-
 /// The transforms `map` → `odom` (`map_odom`), `odom` → `base_link` (`odom`), `base_link` →
 /// `laser` (at `laser_offset_m`, 0.12 m up) and `camera` (`camera_offset_m` ahead, 0.15 m up).
-pub(crate) fn tf_message(
-    map_odom: &Pose2,
-    odom: &Pose2,
-    laser_offset_m: (f64, f64),
-    camera_offset_m: f64,
-    t_s: f64,
-) -> tf2_msgs::TFMessage {
+fn tf_message(map_odom: &Pose2, odom: &Pose2, laser_offset_m: (f64, f64), camera_offset_m: f64, t_s: f64) -> tf2_msgs::TFMessage {
     tf2_msgs::TFMessage {
         transforms: vec![
             convert::transform(frames::MAP, frames::ODOM, map_odom, 0.0, t_s),

@@ -42,7 +42,8 @@ pub struct ReplaySummary {
 /// Replays `bag` from the start pose `start` (`T_map_base` at the first odometry message):
 /// odometry moves the estimate, each scan corrects it against the bag's map (when it has one),
 /// and with a detector every camera frame is judged with the latest scan, `on_event` receiving
-/// its event (pose = the estimate). Messages of other types are counted and skipped.
+/// its event (pose = the estimate); without one the frames are counted, not decoded. Messages of
+/// other types are counted and skipped.
 pub fn replay_bag(
     bag: &Path,
     start: Pose2,
@@ -77,16 +78,17 @@ pub fn replay_bag(
         } else if type_name == sensor_msgs::Image::DESCRIPTION.ros_type_name
             || type_name == sensor_msgs::CompressedImage::DESCRIPTION.ros_type_name
         {
-            let (image, frame_id) = if type_name == sensor_msgs::Image::DESCRIPTION.ros_type_name {
-                let mut msg = message.decode::<sensor_msgs::Image>()?;
-                let frame_id = std::mem::take(&mut msg.header.frame_id);
-                (convert::image_into_rgb(msg)?, frame_id)
-            } else {
-                let msg = message.decode::<sensor_msgs::CompressedImage>()?;
-                (convert::compressed_to_rgb(&msg)?, msg.header.frame_id)
-            };
             summary.frames += 1;
+            // Without a detector the frames are only counted: nothing else needs their pixels.
             if let Some(detector) = detector.as_deref_mut() {
+                let (image, frame_id) = if type_name == sensor_msgs::Image::DESCRIPTION.ros_type_name {
+                    let mut msg = message.decode::<sensor_msgs::Image>()?;
+                    let frame_id = std::mem::take(&mut msg.header.frame_id);
+                    (convert::image_into_rgb(msg)?, frame_id)
+                } else {
+                    let msg = message.decode::<sensor_msgs::CompressedImage>()?;
+                    (convert::compressed_to_rgb(&msg)?, msg.header.frame_id)
+                };
                 let detection = detector.detect(&image, scan.as_ref()).map_err(RosError::Vision)?;
                 let mut event = FallEvent::of_detection(&detection, &frame_id, message.t_s);
                 event.pose = Some([summary.pose.x_m, summary.pose.y_m, summary.pose.theta_rad]);
@@ -98,4 +100,30 @@ pub fn replay_bag(
         }
     }
     Ok(summary)
+}
+
+#[cfg(test)]
+mod tests {
+    use image::RgbImage;
+
+    use super::*;
+    use crate::bag::BagWriter;
+    use crate::node::{frames, topics};
+
+    #[test]
+    fn without_a_detector_the_frames_are_counted_not_decoded() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("frames.bag");
+        // A frame in an encoding omobot does not read: decoding it fails.
+        let mut frame = convert::rgb_into_image(RgbImage::new(4, 2), frames::CAMERA, 1.0);
+        frame.encoding = "yuv422".into();
+        assert!(matches!(convert::image_into_rgb(frame.clone()), Err(RosError::Encoding(_))));
+        let mut bag = BagWriter::create(&path).unwrap();
+        bag.write(topics::CAMERA, 1.0, &frame).unwrap();
+        bag.write(topics::CAMERA, 1.1, &frame).unwrap();
+        bag.finish().unwrap();
+        let mut events = 0;
+        let summary = replay_bag(&path, Pose2::default(), None, |_| events += 1).unwrap();
+        assert_eq!((summary.messages, summary.frames, summary.falls, events), (2, 2, 0, 0));
+    }
 }

@@ -19,9 +19,10 @@ use std::process::{Child, ChildStdout, Stdio};
 use std::time::Duration;
 
 use omobot_alert::{AlertKind, CourierEvent, Store};
+use omobot_drive::Pose2;
 use omobot_eval::{ClassMap, Dataset};
 use omobot_patrol::{AlertSection, DetectorOptions, ImageBank, PersonSpec, PersonState, RunnerConfig, World};
-use omobot_ros::{FallEvent, MissionNode, MissionNodeConfig, MissionSummary, RobotSetup, replay_bag};
+use omobot_ros::{BagReader, FallEvent, MissionNode, MissionNodeConfig, MissionSummary, RobotSetup, replay_bag};
 use omobot_vision::{ClassifierKind, Pov};
 
 /// A rospy subscriber on the events, ready (subscribed) when this returns; it prints the events
@@ -149,6 +150,63 @@ fn one_patrol_round_is_published_and_written_as_a_bag() {
     assert!(replayed.localised > 0, "{replayed:?}");
     let (end_x, end_y) = (replayed.pose.x_m - summary.pose.x_m, replayed.pose.y_m - summary.pose.y_m);
     assert!(end_x.hypot(end_y) < 0.5, "replay ends at {:?}, the node at {:?}", replayed.pose, summary.pose);
+
+    // What the node publishes is the mission's own estimate (no second localisation): each judged
+    // frame's event carries the pose the round logged for that frame, and `/tf` `map` → `odom`
+    // chained with `/odom` gives it too, up to the quaternions' rounding.
+    let judged: Vec<&FallEvent> = seen.iter().filter(|e| e.frame_id == omobot_ros::frames::CAMERA).collect();
+    assert_eq!((judged.len(), report.frames.len()), (summary.judged as usize, summary.judged as usize));
+    for (event, frame) in judged.iter().zip(&report.frames) {
+        assert_eq!(event.pose, Some([frame.pose.0, frame.pose.1, frame.pose.2]), "{frame:?}");
+    }
+    let published = published_poses_at_judged_frames(bag_path);
+    assert_eq!(published.len(), judged.len());
+    for (p, event) in published.iter().zip(&judged) {
+        let e = event.pose.unwrap();
+        let d_theta = omobot_core::wrap_to_pi(p.theta_rad - e[2]).abs();
+        assert!((p.x_m - e[0]).hypot(p.y_m - e[1]) < 1e-6 && d_theta < 1e-6, "/tf says {p:?}, the mission {e:?}");
+    }
+}
+
+/// `a ∘ b` for planar poses.
+fn compose(a: &Pose2, b: &Pose2) -> Pose2 {
+    let (s, c) = a.theta_rad.sin_cos();
+    Pose2::new(a.x_m + c * b.x_m - s * b.y_m, a.y_m + s * b.x_m + c * b.y_m, a.theta_rad + b.theta_rad)
+}
+
+/// `T_map_base` as the bag's `/tf` (`map` → `odom`) and `/odom` give it when each judged frame's
+/// event was published.
+fn published_poses_at_judged_frames(bag: &std::path::Path) -> Vec<Pose2> {
+    use omobot_ros::msgs::{nav_msgs, std_msgs, tf2_msgs};
+    use roslibrust::RosMessageType;
+
+    let planar = |t: &omobot_ros::msgs::geometry_msgs::Transform| {
+        Pose2::new(t.translation.x, t.translation.y, omobot_ros::quaternion_yaw(&t.rotation))
+    };
+    let mut reader = BagReader::open(bag).unwrap();
+    let (mut map_odom, mut odom) = (None, None);
+    let mut poses = Vec::new();
+    while let Some(message) = reader.next_message().unwrap() {
+        let type_name = message.connection.type_name.as_str();
+        if type_name == tf2_msgs::TFMessage::DESCRIPTION.ros_type_name {
+            let tf = message.decode::<tf2_msgs::TFMessage>().unwrap();
+            let t = tf
+                .transforms
+                .iter()
+                .find(|t| t.header.frame_id == omobot_ros::frames::MAP && t.child_frame_id == omobot_ros::frames::ODOM)
+                .expect("map → odom");
+            map_odom = Some(planar(&t.transform));
+        } else if type_name == nav_msgs::Odometry::DESCRIPTION.ros_type_name {
+            let p = message.decode::<nav_msgs::Odometry>().unwrap().pose.pose;
+            odom = Some(Pose2::new(p.position.x, p.position.y, omobot_ros::quaternion_yaw(&p.orientation)));
+        } else if type_name == std_msgs::String::DESCRIPTION.ros_type_name {
+            let event: FallEvent = serde_json::from_str(&message.decode::<std_msgs::String>().unwrap().data).unwrap();
+            if event.frame_id == omobot_ros::frames::CAMERA {
+                poses.push(compose(&map_odom.unwrap(), &odom.unwrap()));
+            }
+        }
+    }
+    poses
 }
 
 #[test]
@@ -220,6 +278,13 @@ fn a_fall_alert_is_kept_in_the_outbox_and_delivered_before_its_event_is_publishe
     let heard_fall = heard.iter().find(|e| e["event"] == "fall_alert").expect("rospy got the fall_alert event");
     assert_eq!(heard_fall["detail"]["id"], alert.id.as_str());
     assert_eq!(heard_fall["detail"]["kept"], true);
+
+    // Regression: no bag folder was given, yet every event (the judged frames', the fall alert's)
+    // carries the round, as it is announced, not as the round's bag names it.
+    assert!(seen.iter().any(|e| e.event == "fall"), "a frame was judged fallen: {seen:?}");
+    let unnumbered: Vec<&FallEvent> = seen.iter().filter(|e| e.round != Some(1)).collect();
+    assert!(unnumbered.is_empty(), "events without round 1: {unnumbered:?}");
+    assert_eq!(heard_fall["round"], 1);
 }
 
 #[test]

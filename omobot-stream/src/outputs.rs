@@ -6,21 +6,16 @@ use std::io::Write;
 use std::path::PathBuf;
 
 use image::RgbImage;
-use omobot_alert::{Alert, CourierHandle, SinkSpec, error_chain};
+use omobot_alert::Alert;
 
 use crate::capture::Frame;
 use crate::error::{StreamError, WatchError};
 use crate::events::WatchEvent;
 use crate::watch::WatchSink;
 
-/// Where a fall alert goes: a running courier and the route it is sent on.
-#[derive(Clone)]
-pub struct CourierAlerts {
-    /// The courier's handle.
-    pub courier: CourierHandle,
-    /// Recipients and server.
-    pub route: SinkSpec,
-}
+/// Where a fall alert goes: a running courier and the route it is sent on (omobot-alert's, as the
+/// patrol raises its alerts).
+pub use omobot_alert::CourierAlerts;
 
 /// Takes the annotated frames one by one (the annotated video).
 pub trait FrameWriter {
@@ -100,7 +95,7 @@ impl WatchSink for Outputs<'_> {
 
     fn raise(&mut self, alert: &Alert, png: &[u8]) -> Option<Result<String, String>> {
         let a = self.alerts.as_ref()?;
-        Some(a.courier.raise(alert, Some(png), &a.route).map(|r| r.to_string()).map_err(|e| error_chain(&e)))
+        Some(a.raise(alert, Some(png)).map(|r| r.to_string()))
     }
 }
 

@@ -33,6 +33,7 @@ use crate::fall_mlp::{EMBEDDED_MLP_JSON, EMBEDDED_PAPER_MLP_JSON, FallMlp};
 use crate::locate::{locate_mlp, locate_model};
 use crate::rotation::{QuarterTurn, RotationFallback, merge_rotated, rotate_frame, unrotate_person};
 use crate::scores::{ViewCriterion, best_score};
+use crate::view_scorer::ViewScorer;
 
 /// The most views one frame may be warped to (plane distances × aim heights): each view costs a
 /// model run (ranked search: a small one), so this bounds the work and memory of one frame.
@@ -387,6 +388,8 @@ pub struct FallDetector {
     policy: ViewPolicy,
     camera: Option<PinholeCamera>,
     rotation: Option<RotationFallback>,
+    /// The learned view criterion's scorer, loaded once by the builder (only for that criterion).
+    view_scorer: Option<ViewScorer>,
 }
 
 impl std::fmt::Debug for FallDetector {
@@ -445,7 +448,7 @@ impl FallDetector {
             ViewPolicy::Human(human) => {
                 let range = human.range_for(scan, self.hfov_rad());
                 let views = self.sample_views(image, &human, range)?;
-                let found = self.estimator.detect_views_by(image, &views, human.search, human.criterion)?;
+                let found = self.estimator.detect_views_by(image, &views, human.search, human.criterion, self.view_scorer.as_ref())?;
                 Ok(FramePoses {
                     persons: found.persons,
                     view: found.chosen,
@@ -525,6 +528,7 @@ pub struct FallDetectorBuilder {
     policy: Option<ViewPolicy>,
     camera: Option<PinholeCamera>,
     rotation: Option<RotationFallback>,
+    view_scorer: Option<ViewScorer>,
 }
 
 impl FallDetectorBuilder {
@@ -591,7 +595,15 @@ impl FallDetectorBuilder {
         self
     }
 
-    /// Loads the model and classifier and checks the settings.
+    /// The scorer of the learned view criterion (default: [`ViewScorer::load_default`]'s, read
+    /// by [`FallDetectorBuilder::build`] when the human view ranks by [`ViewCriterion::Learned`]).
+    pub fn view_scorer(mut self, scorer: ViewScorer) -> Self {
+        self.view_scorer = Some(scorer);
+        self
+    }
+
+    /// Loads the model, the classifier and (for the learned view criterion) the view scorer, and
+    /// checks the settings.
     pub fn build(self) -> Result<FallDetector, VisionError> {
         let policy = self.policy.unwrap_or(ViewPolicy::Robot);
         if let ViewPolicy::Human(h) = &policy {
@@ -610,7 +622,11 @@ impl FallDetectorBuilder {
         {
             return Err(VisionError::InvalidParameter(format!("rotation fallback score {} is not in [0, 1]", r.below_score)));
         }
-        Ok(FallDetector { estimator, classifier, policy, camera: self.camera, rotation: self.rotation })
+        let view_scorer = match (&policy, self.view_scorer) {
+            (ViewPolicy::Human(h), None) if h.criterion == ViewCriterion::Learned => Some(ViewScorer::load_default(None)?),
+            (_, given) => given,
+        };
+        Ok(FallDetector { estimator, classifier, policy, camera: self.camera, rotation: self.rotation, view_scorer })
     }
 }
 

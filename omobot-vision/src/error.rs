@@ -185,9 +185,6 @@ pub enum VisionError {
         #[source]
         source: Cause,
     },
-    /// The default view scorer could not be loaded (the cached first failure).
-    #[error("the default view scorer could not be loaded")]
-    DefaultViewScorer(#[source] Cause),
 }
 
 impl VisionError {

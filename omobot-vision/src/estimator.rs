@@ -12,8 +12,9 @@ use serde::{Deserialize, Serialize};
 use crate::backend::{BackendChoice, InputSpec, PoseModel, RuntimeOptions, load_model};
 use crate::decode::{DecodeParams, decode_predictions};
 use crate::error::VisionError;
-use crate::preprocess::{LetterboxGeometry, fill_input};
+use crate::preprocess::{LetterboxGeometry, fill_input_on};
 use crate::scores::{ViewCriterion, best_score, best_view};
+use crate::view_scorer::ViewScorer;
 
 /// Settings of the pipeline.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -186,7 +187,8 @@ impl PoseEstimator {
 
     /// Builds a model input batch: one slot per view (`None` = the robot's own view), each the
     /// image letterboxed (and warped) as `geometry` says (from [`PoseEstimator::geometry`]; every
-    /// view has the image's size, so the slots share one shape). Returns the batch and the geometry.
+    /// view has the image's size, so the slots share one shape), each slot on at most
+    /// [`RuntimeOptions::threads`] threads. Returns the batch and the geometry.
     pub fn prepare(
         &self,
         image: &RgbImage,
@@ -197,7 +199,7 @@ impl PoseEstimator {
         let mut batch = Array4::<f32>::zeros((views.len(), 3, height as usize, width as usize));
         for (mut slot, view) in batch.axis_iter_mut(Axis(0)).zip(views) {
             if let Some(buf) = slot.as_slice_mut() {
-                fill_input(image, *view, &geometry, buf);
+                fill_input_on(image, *view, &geometry, buf, self.config.runtime.threads);
             }
         }
         (batch, geometry)
@@ -256,16 +258,18 @@ impl PoseEstimator {
     /// model, keep the view whose best person score is highest, and return its persons mapped
     /// back into the input image's pixels.
     pub fn detect_views(&mut self, image: &RgbImage, views: &[ViewSample], search: ViewSearch) -> Result<ViewDetection, VisionError> {
-        self.detect_views_by(image, views, search, ViewCriterion::BestScore)
+        self.detect_views_by(image, views, search, ViewCriterion::BestScore, None)
     }
 
-    /// [`PoseEstimator::detect_views`], ranking the views by `criterion`.
+    /// [`PoseEstimator::detect_views`], ranking the views by `criterion` ([`ViewCriterion::Learned`]
+    /// with `learned`, see [`ViewCriterion::rank`]).
     pub fn detect_views_by(
         &mut self,
         image: &RgbImage,
         views: &[ViewSample],
         search: ViewSearch,
         criterion: ViewCriterion,
+        learned: Option<&ViewScorer>,
     ) -> Result<ViewDetection, VisionError> {
         if views.is_empty() {
             return Err(VisionError::InvalidParameter("no views to search".into()));
@@ -287,14 +291,14 @@ impl PoseEstimator {
         let (view_scores, persons_of_best, best) = match ranked {
             None => {
                 let per_view = self.run_views(image, &homs, full)?;
-                let scores = criterion.rank(&per_view, views)?;
+                let scores = criterion.rank(&per_view, views, learned)?;
                 let best = best_view(&scores);
                 let persons = best.map(|i| per_view[i].clone()).unwrap_or_default();
                 (scores, persons, best)
             }
             Some(size) => {
                 let per_view = self.run_views(image, &homs, size)?;
-                let scores = criterion.rank(&per_view, views)?;
+                let scores = criterion.rank(&per_view, views, learned)?;
                 // Nothing at the reduced size: look at the middle view at full size.
                 let pick = best_view(&scores).unwrap_or(views.len() / 2);
                 let full = self.run_views(image, &[homs[pick]], full)?.pop().unwrap_or_default();

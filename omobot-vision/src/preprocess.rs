@@ -155,8 +155,16 @@ fn sample_bordered(src: &RgbImage, x: f32, y: f32) -> [f32; 3] {
 /// the letterbox are one resampling, with no intermediate image. Pixels that fall outside the
 /// source are padding.
 ///
-/// `out` must hold exactly `3 · input_width · input_height` values.
+/// `out` must hold exactly `3 · input_width · input_height` values. Large inputs are filled on
+/// every core (at most 4); [`fill_input_on`] takes the thread count.
 pub fn fill_input(src: &RgbImage, view: Option<&Homography>, geometry: &LetterboxGeometry, out: &mut [f32]) {
+    fill_input_on(src, view, geometry, out, 0);
+}
+
+/// [`fill_input`] on at most `threads` threads (0 = every core, at most 4; 1 = the calling thread
+/// alone), e.g. the pose model's [`crate::RuntimeOptions::threads`]. The output does not depend on
+/// the count: each thread fills its own band of rows the same way.
+pub fn fill_input_on(src: &RgbImage, view: Option<&Homography>, geometry: &LetterboxGeometry, out: &mut [f32], threads: usize) {
     let (iw, ih) = (geometry.input_width as usize, geometry.input_height as usize);
     let plane = iw * ih;
     if out.len() != 3 * plane || src.width() == 0 || src.height() == 0 || plane == 0 {
@@ -181,9 +189,10 @@ pub fn fill_input(src: &RgbImage, view: Option<&Homography>, geometry: &Letterbo
     let job = Band { src, geometry, inv: inv.as_ref(), taps: taps_xy.as_ref(), sx, sy };
     let (r, rest) = out.split_at_mut(plane);
     let (g, b) = rest.split_at_mut(plane);
-    // Rows are independent: large inputs are filled in bands on every core (the model waits for
-    // the input anyway), each band into its own rows of the three planes.
-    let bands = if plane >= MIN_BAND_PIXELS * 2 { parallelism().min(ih) } else { 1 };
+    // Rows are independent: large inputs are filled in bands on the threads asked for (the model
+    // waits for the input anyway), each band into its own rows of the three planes.
+    let threads = if threads == 0 { parallelism() } else { threads };
+    let bands = if plane >= MIN_BAND_PIXELS * 2 { threads.min(ih) } else { 1 };
     let rows_per_band = ih.div_ceil(bands.max(1));
     std::thread::scope(|scope| {
         let (mut r, mut g, mut b) = (r, g, b);
@@ -264,7 +273,7 @@ fn taps(count: usize, scale: f64, src_len: u32) -> Vec<(usize, usize, f32)> {
 /// Inputs smaller than twice this many pixels are filled on one thread.
 const MIN_BAND_PIXELS: usize = 64 * 1024;
 
-/// The cores to fill an input on (at most 4), asked once.
+/// The cores to fill an input on when no thread count is given (at most 4), asked once.
 fn parallelism() -> usize {
     static CORES: std::sync::OnceLock<usize> = std::sync::OnceLock::new();
     *CORES.get_or_init(|| std::thread::available_parallelism().map_or(1, |n| n.get()).clamp(1, 4))
@@ -439,6 +448,28 @@ mod tests {
                 let mut banded = vec![0.0; 3 * (g.input_width * g.input_height) as usize];
                 fill_input(&src, view, &g, &mut banded);
                 assert_eq!(banded, fill_in_one_band(&src, view, &g), "{}×{}, warped {}", g.input_width, g.input_height, view.is_some());
+            }
+        }
+    }
+
+    #[test]
+    fn the_output_does_not_depend_on_the_thread_count() {
+        let src = RgbImage::from_fn(1280, 720, |x, y| image::Rgb([(x % 253) as u8, ((x + 3 * y) % 247) as u8, ((x ^ y) % 229) as u8]));
+        let tilt = Homography::new(Matrix3::new(0.95, -0.04, 25.0, 0.03, 1.1, -40.0, -2e-5, 3e-5, 1.0)).unwrap();
+        let g = LetterboxGeometry::new(1280, 720, 640, 640);
+        let plane = (g.input_width * g.input_height) as usize;
+        assert!(plane >= 2 * MIN_BAND_PIXELS, "big enough to be split");
+        for view in [None, Some(&tilt)] {
+            let fill = |threads: usize| {
+                let mut out = vec![0.0; 3 * plane];
+                fill_input_on(&src, view, &g, &mut out, threads);
+                out
+            };
+            let one = fill(1);
+            assert_eq!(one, fill_in_one_band(&src, view, &g), "one thread is the single pass");
+            // 7 does not divide the 640 rows: the last band is shorter.
+            for threads in [0, 2, 3, 7, 640] {
+                assert_eq!(fill(threads), one, "{threads} threads, warped {}", view.is_some());
             }
         }
     }

@@ -7,7 +7,6 @@ use serde::{Deserialize, Serialize};
 use crate::error::VisionError;
 use crate::view_scorer::{
     FEATURE_AGREEMENT, FEATURE_BEST_SCORE, FEATURE_KEYPOINT_MEAN, VIEW_FEATURE_COUNT, ViewScorer, best_person, view_agreement,
-    view_features,
 };
 
 /// The highest detection score among `persons` (0 without persons).
@@ -53,8 +52,9 @@ pub enum ViewCriterion {
     /// The best person's score times how well its pose agrees with the other views' best persons
     /// (mean keypoint similarity in the frame's pixels): prefers the view the others confirm.
     Agreement,
-    /// The learned view scorer ([`ViewScorer::default_scorer`]): the probability, from the view's
-    /// scores, agreement and geometry, that the verdict in that view is right.
+    /// The learned view scorer (a [`ViewScorer`] the search is given, by default
+    /// [`ViewScorer::load_default`]'s): the probability, from the view's scores, agreement and
+    /// geometry, that the verdict in that view is right.
     Learned,
 }
 
@@ -81,9 +81,9 @@ impl ViewCriterion {
     }
 
     /// Every view's rank value (0 for a view without persons); `per_view[i]` are the persons
-    /// found in `views[i]`, in the frame's pixels. Fails only when the learned scorer cannot be
-    /// loaded.
-    pub fn rank(self, per_view: &[Vec<Person>], views: &[ViewSample]) -> Result<Vec<f32>, VisionError> {
+    /// found in `views[i]`, in the frame's pixels; [`ViewCriterion::Learned`] ranks with
+    /// `learned`. Fails only for the learned criterion without a scorer.
+    pub fn rank(self, per_view: &[Vec<Person>], views: &[ViewSample], learned: Option<&ViewScorer>) -> Result<Vec<f32>, VisionError> {
         Ok(match self {
             Self::BestScore | Self::Keypoints => per_view.iter().map(|p| self.score(p)).collect(),
             // Only the score and the agreement count here: not every view feature (this runs on
@@ -96,11 +96,14 @@ impl ViewCriterion {
                     .map(|(persons, agree)| best_person(persons).map_or(0.0, |b| finite(b.score) * finite(agree.unwrap_or(0.0))))
                     .collect()
             }
-            Self::Learned => self.rank_features(&view_features(per_view, views), Some(ViewScorer::default_scorer()?)),
+            Self::Learned => match learned {
+                Some(scorer) => scorer.rank(per_view, views),
+                None => return Err(VisionError::InvalidParameter("the learned view criterion needs a view scorer".into())),
+            },
         })
     }
 
-    /// Every view's rank value from the views' [`view_features`] (`None`: no person, rank 0);
+    /// Every view's rank value from the views' [`crate::view_features`] (`None`: no person, rank 0);
     /// [`ViewCriterion::Learned`] reads them with `learned` (0 for every view without one).
     pub fn rank_features(self, features: &[Option<[f32; VIEW_FEATURE_COUNT]>], learned: Option<&ViewScorer>) -> Vec<f32> {
         if let (Self::Learned, Some(scorer)) = (self, learned) {

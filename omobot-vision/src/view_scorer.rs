@@ -5,7 +5,7 @@
 //! low-view copies; [`crate::ViewCriterion::Learned`] ranks views by it.
 
 use std::path::Path;
-use std::sync::{Arc, OnceLock};
+use std::sync::Arc;
 
 use omobot_core::{Person, ViewSample, read_bounded_text, write_whole};
 use serde::{Deserialize, Serialize};
@@ -91,20 +91,23 @@ impl ViewScorer {
         write_whole(path, text.as_bytes()).map_err(|e| VisionError::ViewScorerFile { path: path.to_path_buf(), source: Arc::new(e) })
     }
 
-    /// The scorer [`crate::ViewCriterion::Learned`] uses: `$OMOBOT_VIEW_SCORER`, else
-    /// `view-scorer.json` in the [`crate::model_dirs`], else the compiled-in copy; read once per
-    /// process.
-    pub fn default_scorer() -> Result<&'static Self, VisionError> {
-        static SCORER: OnceLock<Result<ViewScorer, Cause>> = OnceLock::new();
-        let found = SCORER.get_or_init(|| {
-            let loaded = match locate_view_scorer(None) {
-                Ok(path) => Self::load(&path),
-                Err(VisionError::ModelNotFound { .. }) => Self::from_json(EMBEDDED_VIEW_SCORER_JSON),
-                Err(e) => Err(e),
-            };
-            loaded.map_err(|e| Arc::new(e) as Cause)
-        });
-        found.as_ref().map_err(|e| VisionError::DefaultViewScorer(Arc::clone(e)))
+    /// Reads the scorer now: the file `given` (which must exist), else `$OMOBOT_VIEW_SCORER`, else
+    /// `view-scorer.json` in the [`crate::model_dirs`], else (nothing given and none found) the
+    /// compiled-in copy, [`EMBEDDED_VIEW_SCORER_JSON`]. Whoever builds the search loads it once
+    /// and keeps it.
+    ///
+    /// ```
+    /// use omobot_vision::ViewScorer;
+    /// assert!(ViewScorer::load_default(None).is_ok()); // a file in the checkout, or the compiled-in copy
+    /// assert!(ViewScorer::load_default(Some(std::path::Path::new("/nonexistent/v.json"))).is_err());
+    /// ```
+    pub fn load_default(given: Option<&Path>) -> Result<Self, VisionError> {
+        match locate_view_scorer(given) {
+            Ok(path) => Self::load(&path),
+            // No file on disk and none asked for by path: the compiled-in copy.
+            Err(VisionError::ModelNotFound { .. }) if given.is_none() => Self::from_json(EMBEDDED_VIEW_SCORER_JSON),
+            Err(e) => Err(e),
+        }
     }
 
     fn validate(&self) -> Result<(), VisionError> {
@@ -243,6 +246,18 @@ mod tests {
         let f1 = f[1].unwrap();
         assert!((f1[5] + 0.2).abs() < 1e-6 && f1[6] == 1.0, "{f1:?}");
         assert!(f.iter().flatten().all(|v| v.iter().all(|x| x.is_finite())));
+    }
+
+    #[test]
+    fn a_scorer_file_asked_for_is_read_and_a_missing_one_is_an_error() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("v.json");
+        let mut s = ViewScorer::from_json(EMBEDDED_VIEW_SCORER_JSON).unwrap();
+        s.bias = -3.5;
+        s.save(&path).unwrap();
+        assert_eq!(ViewScorer::load_default(Some(&path)).unwrap(), s);
+        let missing = ViewScorer::load_default(Some(&dir.path().join("none.json"))).unwrap_err();
+        assert!(matches!(missing, VisionError::ModelNotFound { .. }), "no fallback to the compiled-in copy: {missing}");
     }
 
     #[test]

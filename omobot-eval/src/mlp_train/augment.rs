@@ -20,7 +20,9 @@
 
 use std::f64::consts::PI;
 
-use omobot_core::{BoxXyxy, Person};
+use nalgebra::Matrix3;
+use omobot_core::{BoxXyxy, Homography, Person};
+use omobot_vision::person_in_view;
 use rand::Rng;
 use rand_distr::StandardNormal;
 
@@ -52,24 +54,18 @@ fn normal(rng: &mut impl Rng, sigma: f64) -> f64 {
 }
 
 /// The person turned by `angle_rad` about its box centre (image y down, so a positive angle turns
-/// clockwise on screen); the box becomes the turned box's enclosing box.
-///
+/// clockwise on screen): [`person_in_view`] of the turn, so the box becomes the turned box's
+/// enclosing box. A person whose box centre is not finite is kept as it is.
 pub(crate) fn rotated(person: &Person, angle_rad: f64) -> Person {
     let b = person.bbox;
     let (cx, cy) = (0.5 * f64::from(b.x1 + b.x2), 0.5 * f64::from(b.y1 + b.y2));
     let (s, c) = angle_rad.sin_cos();
-    let turn = |x: f64, y: f64| (cx + c * (x - cx) - s * (y - cy), cy + s * (x - cx) + c * (y - cy));
-    let mut p = person.clone();
-    for k in &mut p.keypoints {
-        let (x, y) = turn(f64::from(k.x), f64::from(k.y));
-        (k.x, k.y) = (x as f32, y as f32);
+    // x' = c·(x − cx) − s·(y − cy) + cx, y' = s·(x − cx) + c·(y − cy) + cy.
+    let turn = Matrix3::new(c, -s, cx - c * cx + s * cy, s, c, cy - s * cx - c * cy, 0.0, 0.0, 1.0);
+    match Homography::new(turn) {
+        Some(turn) => person_in_view(person, &turn),
+        None => person.clone(),
     }
-    let corners = [(b.x1, b.y1), (b.x2, b.y1), (b.x1, b.y2), (b.x2, b.y2)].map(|(x, y)| turn(f64::from(x), f64::from(y)));
-    let (xs, ys) = (corners.map(|c| c.0), corners.map(|c| c.1));
-    let lo = |v: [f64; 4]| v.iter().copied().fold(f64::INFINITY, f64::min) as f32;
-    let hi = |v: [f64; 4]| v.iter().copied().fold(f64::NEG_INFINITY, f64::max) as f32;
-    p.bbox = BoxXyxy { x1: lo(xs), y1: lo(ys), x2: hi(xs), y2: hi(ys) };
-    p
 }
 
 /// The person re-viewed from a random camera (see the module docs), in an image of
@@ -234,6 +230,11 @@ mod tests {
         let r = rotated(&p, 0.7);
         let len = |q: &Person| (q.keypoints[5].x - q.keypoints[15].x).hypot(q.keypoints[5].y - q.keypoints[15].y);
         assert!((len(&r) - len(&p)).abs() < 1e-3);
+        // A quarter turn stands the 70 × 330 box on its side about its centre (55, 245).
+        let q = rotated(&p, 0.5 * PI);
+        for (got, want) in [(q.bbox.x1, -110.0), (q.bbox.y1, 210.0), (q.bbox.x2, 220.0), (q.bbox.y2, 280.0)] {
+            assert!((got - want).abs() < 1e-3, "{:?}", q.bbox);
+        }
         let back = rotated(&rotated(&p, 2.0), 2.0 * PI - 2.0);
         for (a, b) in back.keypoints.iter().zip(&p.keypoints) {
             assert!((a.x - b.x).abs() < 1e-3 && (a.y - b.y).abs() < 1e-3);

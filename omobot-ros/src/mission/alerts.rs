@@ -1,42 +1,17 @@
 //! The mission node's alerts, raised as `omobot patrol` raises them: each goes into omobot-alert's
-//! durable outbox first (the route and courier of [`omobot_patrol::AlertSection::start`]), and
-//! only then is it published as an event, whose `detail` is the alert with what the outbox did:
-//! `kept` (stored in a folder until delivered), `store` (`outbox`, `fallback` or `memory`),
-//! `outbox_id` (the entry it is kept as: its own id, or the waiting alert it was merged into) and
-//! `raised` (in words), or `not_raised` (why it could not be stored). When the rounds are over the
-//! courier is shut down ([`finish`]): what is not delivered by then stays in the outbox.
+//! durable outbox first (an [`omobot_alert::CourierAlerts`] on the route and courier of
+//! [`omobot_patrol::AlertSection::start`]), and only then is it published as an event, whose
+//! `detail` is the alert with what the outbox did: `kept` (stored in a folder until delivered),
+//! `store` (`outbox`, `fallback` or `memory`), `outbox_id` (the entry it is kept as: its own id, or
+//! the waiting alert it was merged into) and `raised` (in words), or `not_raised` (why it could not
+//! be stored). When the rounds are over the courier is shut down ([`finish`]): what is not
+//! delivered by then stays in the outbox.
 
 use std::time::Duration;
 
-use omobot_alert::{Alert, Courier, CourierEvent, CourierHandle, Enqueued, Raised, ShutdownReport, SinkSpec, Store, error_chain};
-use omobot_patrol::{PatrolRunner, RoundReport};
+use omobot_alert::{Alert, Courier, CourierEvent, Enqueued, Raised, ShutdownReport, Store};
 
 use crate::error::RosError;
-
-/// Raises alerts into the run's courier, to its route.
-#[derive(Clone)]
-pub(crate) struct CourierAlerts {
-    courier: CourierHandle,
-    route: SinkSpec,
-}
-
-impl CourierAlerts {
-    /// Alerts into `courier` to `route`.
-    pub(crate) fn new(courier: CourierHandle, route: SinkSpec) -> Self {
-        Self { courier, route }
-    }
-
-    /// Stores `alert` (and its image) in the outbox; where it is kept, or why it could not be.
-    pub(crate) fn raise(&self, alert: &Alert, image: Option<&[u8]>) -> Result<Raised, String> {
-        self.courier.raise(alert, image, &self.route).map_err(|e| error_chain(&e))
-    }
-
-    /// The alerts a finished round raises when it ends, stored as the patrol runner stores them
-    /// ([`PatrolRunner::raise_round_alerts`]).
-    pub(crate) fn raise_round(&self, report: &RoundReport) -> Vec<(Alert, Result<Raised, String>)> {
-        PatrolRunner::raise_round_alerts(&self.courier, &self.route, report)
-    }
-}
 
 /// An alert event's `detail`: the alert's JSON with what the outbox did with it.
 pub(crate) fn detail(alert: &Alert, raised: &Result<Raised, String>) -> Result<serde_json::Value, RosError> {
@@ -79,7 +54,7 @@ pub(crate) fn finish(courier: Courier, wait: Option<Duration>, grace: Duration) 
 
 #[cfg(test)]
 mod tests {
-    use omobot_alert::AlertKind;
+    use omobot_alert::{AlertKind, CourierAlerts};
     use omobot_patrol::AlertSection;
 
     use super::*;
