@@ -58,6 +58,33 @@ fn ranked_search_runs_one_full_size_view() {
 }
 
 #[test]
+fn a_ranking_model_only_picks_the_view_the_main_model_then_runs() {
+    if omobot::vision::find_onnxruntime().is_err() {
+        common::require(false, "ONNX Runtime (the int8 ranking model)");
+        return;
+    }
+    let Some(est) = estimator() else { return };
+    let backend = BackendChoice::OnnxRuntime;
+    let int8 = omobot::vision::load_model(&common::root().join("models/yolo11n-pose-int8.onnx"), backend, &Default::default()).unwrap();
+    let mut est = est.with_rank_model(int8).unwrap();
+    assert!(est.has_rank_model());
+    let img = load_rgb(&common::root().join("assets/images/bus.jpg")).unwrap();
+    let cam = PinholeCamera::from_hfov(omobot::core::OMOBOT_CAMERA_HFOV_RAD, img.width(), img.height()).unwrap();
+    let views = sample_views(&cam, &cam, &ViewpointConfig::default(), 1.0, 4.0, 5).unwrap();
+    let ranked = est.detect_views(&img, &views, ViewSearch::Ranked { rank_input_size: 320 }).unwrap();
+    let chosen = ranked.chosen.unwrap();
+    // The persons returned are the main (fp32) model's at full size in the chosen view.
+    let full = est.detect_each_view(&img, &views, est.config().input_size).unwrap();
+    assert_eq!(ranked.persons, full[chosen.index]);
+    assert!(!ranked.persons.is_empty());
+    // The static export has a fixed input: it cannot rank views at another size.
+    let Some(main) = estimator() else { return };
+    let fixed = omobot::vision::load_model(&common::root().join("models/yolo11n-pose.onnx"), backend, &Default::default()).unwrap();
+    let e = main.with_rank_model(fixed).err().expect("a fixed-size ranking model is refused").to_string();
+    assert!(e.contains("dynamic"), "{e}");
+}
+
+#[test]
 fn every_criterion_ranks_the_views_each_view_run_finds() {
     let Some(mut est) = estimator() else { return };
     let img = load_rgb(&common::root().join("assets/images/bus.jpg")).unwrap();

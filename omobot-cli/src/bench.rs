@@ -46,6 +46,11 @@ pub struct BenchArgs {
     /// Ranking input size.
     #[arg(long, default_value_t = 320)]
     rank_size: u32,
+    /// Also time the ranked search with this model ranking the views (e.g.
+    /// models/yolo11n-pose-int8.onnx; the chosen view runs on --model); --agreement then
+    /// compares that search with the exhaustive one.
+    #[arg(long)]
+    rank_model: Option<PathBuf>,
     /// Person-plane range, metres.
     #[arg(long, num_args = 2, default_values_t = [1.0, 4.0])]
     range_m: Vec<f64>,
@@ -109,7 +114,21 @@ pub fn run(args: BenchArgs) -> anyhow::Result<ExitCode> {
     };
     let mut one = detector(&model, &args, ViewPolicy::Robot)?;
     let mut exhaustive = detector(&model, &args, human(ViewSearch::Exhaustive)?)?;
-    let mut ranked = detector(&model, &args, human(ViewSearch::Ranked { rank_input_size: args.rank_size })?)?;
+    let ranked_policy = human(ViewSearch::Ranked { rank_input_size: args.rank_size })?;
+    let mut ranked = detector(&model, &args, ranked_policy)?;
+    let mut ranked_by = match &args.rank_model {
+        Some(r) => Some(
+            FallDetector::builder()
+                .model(&model)
+                .rank_model(r)
+                .backend(args.backend)
+                .view(ranked_policy)
+                .detect_config(args.runtime.apply(DetectConfig::default()))
+                .build()
+                .with_context(|| format!("ranking model {}", r.display()))?,
+        ),
+        None => None,
+    };
     let n = args.iterations.max(1);
     println!("model {} on {} ({} iterations, medians)", model.display(), one.backend_name(), n);
 
@@ -123,12 +142,15 @@ pub fn run(args: BenchArgs) -> anyhow::Result<ExitCode> {
     one.detect(&img, None)?;
     exhaustive.detect(&img, None)?;
     ranked.detect(&img, None)?;
+    if let Some(d) = ranked_by.as_mut() {
+        d.detect(&img, None)?;
+    }
 
     let est = one.estimator_mut();
     let geom1 = est.geometry(img.width(), img.height(), est.config().input_size);
     let (batch1, _) = est.prepare(&img, &[None], geom1);
     let (mut pre, mut warp, mut infer, mut post, mut bare, mut whole) = (vec![], vec![], vec![], vec![], vec![], vec![]);
-    let (mut k_exh, mut k_rank) = (vec![], vec![]);
+    let (mut k_exh, mut k_rank, mut k_rank_by) = (vec![], vec![], vec![]);
     for _ in 0..n {
         let est = one.estimator_mut();
         let t = Instant::now();
@@ -157,6 +179,11 @@ pub fn run(args: BenchArgs) -> anyhow::Result<ExitCode> {
         let t = Instant::now();
         std::hint::black_box(ranked.detect(&img, None)?);
         k_rank.push(t.elapsed());
+        if let Some(d) = ranked_by.as_mut() {
+            let t = Instant::now();
+            std::hint::black_box(d.detect(&img, None)?);
+            k_rank_by.push(t.elapsed());
+        }
     }
     let (bare, whole) = (median_duration(bare), median_duration(whole));
     println!("stage                          ms");
@@ -176,6 +203,17 @@ pub fn run(args: BenchArgs) -> anyhow::Result<ExitCode> {
         ms(k_rank),
         ms(k_rank) / ms(whole)
     );
+    if let Some(r) = &args.rank_model {
+        let k = median_duration(k_rank_by);
+        println!(
+            "K={} ranked at {} by {}  {:>8.2}   ratio to 1-view pipeline {:.2}",
+            args.samples,
+            args.rank_size,
+            r.display(),
+            ms(k),
+            ms(k) / ms(whole)
+        );
+    }
 
     if args.runtime_variants {
         runtime_variants(&args, &model, &img)?;
@@ -197,7 +235,10 @@ pub fn run(args: BenchArgs) -> anyhow::Result<ExitCode> {
                 continue;
             };
             let full = exhaustive.detect(&im, None)?;
-            let cheap = ranked.detect(&im, None)?;
+            let cheap = match ranked_by.as_mut() {
+                Some(d) => d.detect(&im, None)?,
+                None => ranked.detect(&im, None)?,
+            };
             let Some(a) = full.view else {
                 no_person += 1;
                 continue;
@@ -213,8 +254,9 @@ pub fn run(args: BenchArgs) -> anyhow::Result<ExitCode> {
         bar.finish_and_clear();
         let pct = |k: usize| 100.0 * k as f64 / compared.max(1) as f64;
         println!(
-            "agreement of ranked ({}) and exhaustive view choice on {compared} images with a person ({no_person} without, {failed} unreadable):",
-            args.rank_size
+            "agreement of ranked ({}{}) and exhaustive view choice on {compared} images with a person ({no_person} without, {failed} unreadable):",
+            args.rank_size,
+            args.rank_model.as_ref().map(|r| format!(", ranked by {}", r.display())).unwrap_or_default()
         );
         println!("  same view            {same:>5}  ({:.1} %)", pct(same));
         println!("  same or adjacent     {near:>5}  ({:.1} %)", pct(near));

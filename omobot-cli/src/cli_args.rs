@@ -106,6 +106,10 @@ pub struct PoseArgs {
     /// Ranking input size for --search ranked.
     #[arg(long, default_value_t = 320)]
     pub rank_size: u32,
+    /// A second model that only ranks the views of --search ranked (e.g.
+    /// models/yolo11n-pose-int8.onnx); the chosen view still runs on the main model.
+    #[arg(long)]
+    pub rank_model: Option<PathBuf>,
     /// Aim heights of the virtual camera tried with each plane distance (1 = aim at the robot
     /// camera's axis, as the paper; more multiplies the views).
     #[arg(long, default_value_t = 1)]
@@ -173,7 +177,14 @@ impl PoseArgs {
     /// A pose run of `model` with `policy`.
     pub fn spec(&self, model: &Path, policy: ViewPolicy) -> anyhow::Result<PoseRunSpec> {
         let rotation = self.rotation()?;
-        Ok(PoseRunSpec { model: model.to_path_buf(), backend: self.backend, detect: self.detect_config()?, policy, rotation })
+        Ok(PoseRunSpec {
+            model: model.to_path_buf(),
+            backend: self.backend,
+            detect: self.detect_config()?,
+            policy,
+            rotation,
+            rank_model: self.rank_model.clone(),
+        })
     }
 
     /// The ±90° rotation fallback (`None` with --no-rotation), checked.
@@ -191,7 +202,13 @@ impl PoseArgs {
             ("human-view range".into(), format!("{}–{} m", self.range_m[0], self.range_m[1])),
             ("views".into(), format!("{} distance(s) × {} aim height(s) (at most {MAX_VIEWS})", self.samples, self.aim_heights.max(1))),
             ("aim heights".into(), format!("{}–{} m", self.aim_range_m[0], self.aim_range_m[1])),
-            ("search".into(), format!("{} (rank size {})", searches.join(", "), self.rank_size)),
+            (
+                "search".into(),
+                match &self.rank_model {
+                    Some(m) => format!("{} (rank size {}, ranked by {})", searches.join(", "), self.rank_size, m.display()),
+                    None => format!("{} (rank size {})", searches.join(", "), self.rank_size),
+                },
+            ),
             ("person score".into(), self.score.to_string()),
             ("rotation fallback".into(), if self.no_rotation { "off".into() } else { format!("±90° below score {}", self.rotate_below) }),
         ])

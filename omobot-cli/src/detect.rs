@@ -64,6 +64,10 @@ pub struct DetectArgs {
     /// Ranking input size for --search ranked.
     #[arg(long, default_value_t = 320)]
     rank_size: u32,
+    /// A second model that only ranks the views of --search ranked (e.g.
+    /// models/yolo11n-pose-int8.onnx); the chosen view still runs on --model.
+    #[arg(long)]
+    rank_model: Option<PathBuf>,
     /// How --pov human ranks its views.
     #[arg(long, value_enum, default_value = "best-score")]
     view_criterion: ViewCriterion,
@@ -212,6 +216,9 @@ pub fn run(args: DetectArgs) -> anyhow::Result<ExitCode> {
         .rotation_fallback((!args.no_rotation).then_some(RotationFallback { below_score: args.rotate_below }));
     if let Some(m) = &args.model {
         builder = builder.model(m);
+    }
+    if let Some(m) = &args.rank_model {
+        builder = builder.rank_model(m);
     }
     let mut detector = builder.build().context("loading the fall detector")?;
     if let (Some(s), Some(path), true) = (&scan, &args.scan, human)

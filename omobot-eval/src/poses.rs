@@ -25,6 +25,9 @@ pub struct PoseRunSpec {
     pub policy: ViewPolicy,
     /// Search frames without a confident person turned by ±90° too.
     pub rotation: Option<RotationFallback>,
+    /// A second model that only ranks the views of a ranked search
+    /// ([`omobot_vision::FallDetectorBuilder::rank_model`]).
+    pub rank_model: Option<PathBuf>,
 }
 
 impl PoseRunSpec {
@@ -82,13 +85,17 @@ impl ImagePose {
 
 /// The detector of one worker.
 pub fn worker_detector(spec: &PoseRunSpec) -> Result<FallDetector, VisionError> {
-    FallDetector::builder()
+    let builder = FallDetector::builder()
         .model(&spec.model)
         .backend(spec.backend)
         .detect_config(DetectConfig { runtime: RuntimeOptions { threads: 1, ..spec.detect.runtime }, ..spec.detect })
         .view(spec.policy)
-        .rotation_fallback(spec.rotation)
-        .build()
+        .rotation_fallback(spec.rotation);
+    match &spec.rank_model {
+        Some(path) => builder.rank_model(path),
+        None => builder,
+    }
+    .build()
 }
 
 fn pose_one(detector: &mut FallDetector, path: &Path) -> Result<ImagePose, VisionError> {

@@ -25,7 +25,7 @@ use omobot_core::{
 };
 use serde::{Deserialize, Serialize};
 
-use crate::backend::BackendChoice;
+use crate::backend::{BackendChoice, load_model};
 use crate::error::VisionError;
 use crate::estimator::{DetectConfig, PoseEstimator, ViewChoice, ViewSearch};
 use crate::fall::{FallClassifier, FallRules, Verdict};
@@ -519,6 +519,7 @@ impl FallDetector {
 #[derive(Default)]
 pub struct FallDetectorBuilder {
     model: Option<PathBuf>,
+    rank_model: Option<PathBuf>,
     estimator: Option<PoseEstimator>,
     backend: BackendChoice,
     config: DetectConfig,
@@ -535,6 +536,14 @@ impl FallDetectorBuilder {
     /// The pose model file (default: [`locate_model`]'s).
     pub fn model(mut self, path: impl Into<PathBuf>) -> Self {
         self.model = Some(path.into());
+        self
+    }
+
+    /// A second pose model that only ranks the views of a ranked human-view search (e.g.
+    /// `models/yolo11n-pose-int8.onnx`, see [`PoseEstimator::with_rank_model`]); loaded with the
+    /// same backend and runtime settings.
+    pub fn rank_model(mut self, path: impl Into<PathBuf>) -> Self {
+        self.rank_model = Some(path.into());
         self
     }
 
@@ -616,6 +625,10 @@ impl FallDetectorBuilder {
         let estimator = match self.estimator {
             Some(e) => e,
             None => PoseEstimator::load(&locate_model(self.model.as_deref())?, self.backend, self.config)?,
+        };
+        let estimator = match &self.rank_model {
+            Some(path) => estimator.with_rank_model(load_model(path, self.backend, &self.config.runtime)?)?,
+            None => estimator,
         };
         if let Some(r) = self.rotation
             && !(0.0..=1.0).contains(&r.below_score)

@@ -122,9 +122,11 @@ pub struct ViewDetection {
     pub view_scores: Vec<f32>,
 }
 
-/// A loaded pose model with its pipeline settings.
+/// A loaded pose model with its pipeline settings, and optionally a second, cheaper model (e.g.
+/// the int8 export of the same network) that only ranks the views of a ranked search.
 pub struct PoseEstimator {
     model: Box<dyn PoseModel>,
+    rank_model: Option<Box<dyn PoseModel>>,
     config: DetectConfig,
 }
 
@@ -144,7 +146,27 @@ impl PoseEstimator {
         if config.input_size == 0 || !config.input_size.is_multiple_of(32) {
             return Err(VisionError::InvalidParameter(format!("input size {} is not a positive multiple of 32", config.input_size)));
         }
-        Ok(Self { model, config })
+        Ok(Self { model, rank_model: None, config })
+    }
+
+    /// Ranks the views of a [`ViewSearch::Ranked`] search with `model` (both models must take a
+    /// dynamic height and width): the view is chosen from `model`'s persons at the ranking size, and
+    /// the chosen view is still run at full size by the main model, which gives every person
+    /// returned. An int8 export of the same network ranks for about two thirds of the cost.
+    pub fn with_rank_model(mut self, model: Box<dyn PoseModel>) -> Result<Self, VisionError> {
+        let spec = model.input_spec();
+        if spec.width.is_some() || spec.height.is_some() || !self.dynamic_size() {
+            return Err(VisionError::UnsupportedModel(
+                "a ranking model needs the main model and itself to take a dynamic height and width".into(),
+            ));
+        }
+        self.rank_model = Some(model);
+        Ok(self)
+    }
+
+    /// Whether a separate model ranks the views ([`PoseEstimator::with_rank_model`]).
+    pub fn has_rank_model(&self) -> bool {
+        self.rank_model.is_some()
     }
 
     /// The backend in use.
@@ -207,19 +229,7 @@ impl PoseEstimator {
 
     /// Runs the model on a batch, splitting it into single images when the model's batch is fixed at 1.
     pub fn infer(&mut self, batch: ArrayView4<'_, f32>) -> Result<Array3<f32>, VisionError> {
-        let n = batch.shape()[0];
-        match self.model.input_spec().batch {
-            Some(b) if b != n => {
-                if b != 1 {
-                    return Err(VisionError::UnsupportedModel(format!("model has a fixed batch of {b}")));
-                }
-                let parts =
-                    (0..n).map(|i| self.model.run(batch.slice(ndarray::s![i..i + 1, .., .., ..]))).collect::<Result<Vec<_>, _>>()?;
-                let views: Vec<_> = parts.iter().map(|p| p.view()).collect();
-                ndarray::concatenate(Axis(0), &views).map_err(VisionError::inference)
-            }
-            _ => self.model.run(batch),
-        }
+        infer_on(self.model.as_mut(), batch)
     }
 
     /// Decodes a batch output and maps each slot's persons into the source image's pixels
@@ -248,9 +258,25 @@ impl PoseEstimator {
     }
 
     fn run_views(&mut self, image: &RgbImage, views: &[Option<&Homography>], size: u32) -> Result<Vec<Vec<Person>>, VisionError> {
+        self.run_views_on(image, views, size, false)
+    }
+
+    /// The persons of each view at input size `size`, from the ranking model when `ranking` and
+    /// there is one, else from the main model.
+    fn run_views_on(
+        &mut self,
+        image: &RgbImage,
+        views: &[Option<&Homography>],
+        size: u32,
+        ranking: bool,
+    ) -> Result<Vec<Vec<Person>>, VisionError> {
         let geometry = self.geometry(image.width(), image.height(), size);
         let (batch, geom) = self.prepare(image, views, geometry);
-        let out = self.infer(batch.view())?;
+        let model = match (ranking, self.rank_model.as_mut()) {
+            (true, Some(m)) => m.as_mut(),
+            _ => self.model.as_mut(),
+        };
+        let out = infer_on(model, batch.view())?;
         Ok(self.postprocess(&out, &geom, views))
     }
 
@@ -297,7 +323,7 @@ impl PoseEstimator {
                 (scores, persons, best)
             }
             Some(size) => {
-                let per_view = self.run_views(image, &homs, size)?;
+                let per_view = self.run_views_on(image, &homs, size, true)?;
                 let scores = criterion.rank(&per_view, views, learned)?;
                 // Nothing at the reduced size: look at the middle view at full size.
                 let pick = best_view(&scores).unwrap_or(views.len() / 2);
@@ -331,6 +357,22 @@ impl PoseEstimator {
         }
         let homs: Vec<Option<&Homography>> = views.iter().map(|v| Some(&v.homography)).collect();
         self.run_views(image, &homs, size)
+    }
+}
+
+/// Runs `model` on a batch, splitting it into single images when its batch is fixed at 1.
+fn infer_on(model: &mut dyn PoseModel, batch: ArrayView4<'_, f32>) -> Result<Array3<f32>, VisionError> {
+    let n = batch.shape()[0];
+    match model.input_spec().batch {
+        Some(b) if b != n => {
+            if b != 1 {
+                return Err(VisionError::UnsupportedModel(format!("model has a fixed batch of {b}")));
+            }
+            let parts = (0..n).map(|i| model.run(batch.slice(ndarray::s![i..i + 1, .., .., ..]))).collect::<Result<Vec<_>, _>>()?;
+            let views: Vec<_> = parts.iter().map(|p| p.view()).collect();
+            ndarray::concatenate(Axis(0), &views).map_err(VisionError::inference)
+        }
+        _ => model.run(batch),
     }
 }
 
