@@ -19,8 +19,8 @@ use anyhow::Context;
 use clap::Args;
 use omobot_eval::{Contender, UltralyticsWorker, VersusTiming, compare_with_ultralytics, median_duration};
 use omobot_vision::{
-    BackendChoice, DetectConfig, FallDetector, GraphOptimization, HumanView, LetterboxMode, RotationFallback, RuntimeOptions, ViewPolicy,
-    ViewSearch, load_rgb,
+    BackendChoice, DetectConfig, FallDetector, FallDetectorBuilder, GraphOptimization, HumanView, LetterboxMode, RotationFallback,
+    RuntimeOptions, ViewPolicy, ViewSearch, load_rgb,
 };
 
 use crate::cli_args::RuntimeArgs;
@@ -94,7 +94,12 @@ fn ms(d: Duration) -> f64 {
 
 /// A detector of `model` with `policy` (rules classifier) and `config`.
 fn detector_with(model: &std::path::Path, args: &BenchArgs, policy: ViewPolicy, config: DetectConfig) -> anyhow::Result<FallDetector> {
-    Ok(FallDetector::builder().model(model).backend(args.backend).view(policy).detect_config(config).build()?)
+    Ok(builder_with(model, args, policy, config).build()?)
+}
+
+/// The builder of [`detector_with`].
+fn builder_with(model: &std::path::Path, args: &BenchArgs, policy: ViewPolicy, config: DetectConfig) -> FallDetectorBuilder {
+    FallDetector::builder().model(model).backend(args.backend).view(policy).detect_config(config)
 }
 
 /// A detector of `model` with `policy` (rules classifier) and the command line's runtime settings.
@@ -118,12 +123,8 @@ pub fn run(args: BenchArgs) -> anyhow::Result<ExitCode> {
     let mut ranked = detector(&model, &args, ranked_policy)?;
     let mut ranked_by = match &args.rank_model {
         Some(r) => Some(
-            FallDetector::builder()
-                .model(&model)
+            builder_with(&model, &args, ranked_policy, args.runtime.apply(DetectConfig::default()))
                 .rank_model(r)
-                .backend(args.backend)
-                .view(ranked_policy)
-                .detect_config(args.runtime.apply(DetectConfig::default()))
                 .build()
                 .with_context(|| format!("ranking model {}", r.display()))?,
         ),

@@ -52,6 +52,62 @@ impl Pose2 {
     pub fn distance_m(&self, other: &Self) -> f64 {
         (self.x_m - other.x_m).hypot(self.y_m - other.y_m)
     }
+
+    /// `self ∘ other`: with `self` = `T_a_b` and `other` = `T_b_c`, the pose `T_a_c`.
+    ///
+    /// ```
+    /// use approx::assert_relative_eq;
+    /// use omobot_drive::Pose2;
+    /// let t_map_odom = Pose2::new(1.0, 0.0, std::f64::consts::FRAC_PI_2);
+    /// let t_odom_base = Pose2::new(2.0, 0.0, 0.0);
+    /// let t_map_base = t_map_odom.compose(&t_odom_base);
+    /// assert_relative_eq!(t_map_base.x_m, 1.0, epsilon = 1e-12);
+    /// assert_relative_eq!(t_map_base.y_m, 2.0, epsilon = 1e-12);
+    /// // `between` undoes it.
+    /// let back = t_map_odom.between(&t_map_base);
+    /// assert_relative_eq!(back.x_m, 2.0, epsilon = 1e-12);
+    /// assert_relative_eq!(t_map_base.compose(&t_map_base.inverse()).x_m, 0.0, epsilon = 1e-12);
+    /// ```
+    pub fn compose(&self, other: &Self) -> Self {
+        let (x_m, y_m) = self.to_world((other.x_m, other.y_m));
+        Self { x_m, y_m, theta_rad: wrap_to_pi(self.theta_rad + other.theta_rad) }
+    }
+
+    /// `self⁻¹ ∘ other`: `other` seen from `self` (both in one frame).
+    pub fn between(&self, other: &Self) -> Self {
+        let (x_m, y_m) = self.to_local((other.x_m, other.y_m));
+        Self { x_m, y_m, theta_rad: wrap_to_pi(other.theta_rad - self.theta_rad) }
+    }
+
+    /// `self⁻¹`: with `self` = `T_a_b`, the pose `T_b_a`.
+    pub fn inverse(&self) -> Self {
+        self.between(&Self::default())
+    }
+
+    /// A point of this pose's frame (x forward, y left), in the frame the pose is given in, metres.
+    ///
+    /// ```
+    /// use approx::assert_relative_eq;
+    /// use omobot_drive::Pose2;
+    /// let t_map_robot = Pose2::new(1.0, 1.0, std::f64::consts::PI);
+    /// let (x, y) = t_map_robot.to_world((0.5, 0.0)); // half a metre ahead of the robot
+    /// assert_relative_eq!(x, 0.5, epsilon = 1e-12);
+    /// assert_relative_eq!(y, 1.0, epsilon = 1e-12);
+    /// let (lx, ly) = t_map_robot.to_local((x, y));
+    /// assert_relative_eq!(lx, 0.5, epsilon = 1e-12);
+    /// assert_relative_eq!(ly, 0.0, epsilon = 1e-12);
+    /// ```
+    pub fn to_world(&self, (x, y): (f64, f64)) -> (f64, f64) {
+        let (s, c) = self.theta_rad.sin_cos();
+        (self.x_m + c * x - s * y, self.y_m + s * x + c * y)
+    }
+
+    /// A point of the frame the pose is given in, in this pose's frame (x forward, y left), metres.
+    pub fn to_local(&self, (x, y): (f64, f64)) -> (f64, f64) {
+        let (s, c) = self.theta_rad.sin_cos();
+        let (dx, dy) = (x - self.x_m, y - self.y_m);
+        (c * dx + s * dy, -s * dx + c * dy)
+    }
 }
 
 #[cfg(test)]

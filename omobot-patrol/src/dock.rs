@@ -25,8 +25,8 @@ pub(crate) struct Docking<'a> {
 
 /// The dock pose backed off `distance_m` along its heading (the robot in front of it, facing it).
 pub(crate) fn standoff(dock: Pose2, distance_m: f64) -> Pose2 {
-    let (s, c) = dock.theta_rad.sin_cos();
-    Pose2::new(dock.x_m - c * distance_m, dock.y_m - s * distance_m, dock.theta_rad)
+    let (x_m, y_m) = dock.to_world((-distance_m, 0.0));
+    Pose2::new(x_m, y_m, dock.theta_rad)
 }
 
 /// Drives onto `dock`: to the dock pose, or to the standoff and then the final approach. `None`

@@ -103,29 +103,20 @@ impl DockBody {
         (0.5 * (self.far_m - self.near_m)).hypot(0.5 * self.width_m)
     }
 
-    /// A map point in the dock frame of a dock at `t_map_dock`.
-    fn to_dock(t_map_dock: &Pose2, p: (f64, f64)) -> (f64, f64) {
-        let (s, c) = t_map_dock.theta_rad.sin_cos();
-        let (dx, dy) = (p.0 - t_map_dock.x_m, p.1 - t_map_dock.y_m);
-        (c * dx + s * dy, -s * dx + c * dy)
-    }
-
     fn holds(&self, q: (f64, f64)) -> bool {
         q.0 > self.near_m && q.0 < self.far_m && q.1.abs() < 0.5 * self.width_m
     }
 
     /// The box's corners on the map for a dock at `t_map_dock` (counter-clockwise), metres.
     pub fn corners_map_m(&self, t_map_dock: &Pose2) -> [(f64, f64); 4] {
-        let (s, c) = t_map_dock.theta_rad.sin_cos();
         let h = 0.5 * self.width_m;
-        [(self.near_m, -h), (self.far_m, -h), (self.far_m, h), (self.near_m, h)]
-            .map(|(x, y)| (t_map_dock.x_m + c * x - s * y, t_map_dock.y_m + s * x + c * y))
+        [(self.near_m, -h), (self.far_m, -h), (self.far_m, h), (self.near_m, h)].map(|p| t_map_dock.to_world(p))
     }
 
     /// Distance along the ray from `origin_m` (map) at `angle_rad` (map) to the box of a dock at
     /// `t_map_dock` (0 from inside it), or `None` when the ray misses it; metres.
     pub fn ray_m(&self, t_map_dock: &Pose2, origin_m: (f64, f64), angle_rad: f64) -> Option<f64> {
-        let o = Self::to_dock(t_map_dock, origin_m);
+        let o = t_map_dock.to_local(origin_m);
         let a = angle_rad - t_map_dock.theta_rad;
         let d = (a.cos(), a.sin());
         let h = 0.5 * self.width_m;
@@ -147,7 +138,7 @@ impl DockBody {
     /// Whether `footprint` at `t_map_robot` overlaps the box of a dock at `t_map_dock`.
     pub fn overlaps_footprint(&self, t_map_dock: &Pose2, footprint: &Footprint, t_map_robot: &Pose2) -> bool {
         let body = footprint.at_pose(t_map_robot.x_m, t_map_robot.y_m, t_map_robot.theta_rad);
-        if body.iter().any(|&v| self.holds(Self::to_dock(t_map_dock, v))) {
+        if body.iter().any(|&v| self.holds(t_map_dock.to_local(v))) {
             return true;
         }
         let corners = self.corners_map_m(t_map_dock);
@@ -164,7 +155,7 @@ impl DockBody {
     /// Whether the disc of `radius_m` about `centre_m` (map) overlaps the box of a dock at
     /// `t_map_dock`.
     pub fn overlaps_disc(&self, t_map_dock: &Pose2, centre_m: (f64, f64), radius_m: f64) -> bool {
-        let q = Self::to_dock(t_map_dock, centre_m);
+        let q = t_map_dock.to_local(centre_m);
         let h = 0.5 * self.width_m;
         let (nx, ny) = (q.0.clamp(self.near_m, self.far_m), q.1.clamp(-h, h));
         (q.0 - nx).hypot(q.1 - ny) < radius_m

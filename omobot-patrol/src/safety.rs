@@ -113,10 +113,7 @@ pub fn check_docking(scan: &LaserScan, twist: &BodyTwist, config: &SafetyConfig,
         return check(scan, twist, config);
     }
     // The dock's position on the map, then in the robot frame.
-    let (s, c) = t_map_dock.theta_rad.sin_cos();
-    let (dx, dy) = (t_map_dock.x_m + c * config.dock_ahead_m - t_map_robot.x_m, t_map_dock.y_m + s * config.dock_ahead_m - t_map_robot.y_m);
-    let (s, c) = t_map_robot.theta_rad.sin_cos();
-    let centre_m = (c * dx + s * dy, -s * dx + c * dy);
+    let centre_m = t_map_robot.to_local(t_map_dock.to_world((config.dock_ahead_m, 0.0)));
     check_ignoring(scan, twist, config, Some(Ignored { centre_m, radius_m }))
 }
 

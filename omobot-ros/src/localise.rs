@@ -1,24 +1,11 @@
 //! A pose estimate from a recording: wheel odometry moves it, each LiDAR scan corrects it
 //! against the map's distance field (omobot-patrol's [`ScanMatcher`], as the mission localises).
 //! Used by `omobot replay` to stamp a bag's events; the mission node runs none (it publishes the
-//! mission's own estimate, its `map` → `odom` transform chained with `compose` and `between`).
+//! mission's own estimate, its `map` → `odom` transform chained with `Pose2::compose` and `Pose2::between`).
 
 use omobot_core::LaserScan;
 use omobot_drive::Pose2;
 use omobot_patrol::{Costmap, CostmapConfig, MatcherConfig, OccupancyGrid, ScanMatcher};
-
-/// `a ∘ b` for planar poses.
-pub(crate) fn compose(a: &Pose2, b: &Pose2) -> Pose2 {
-    let (s, c) = a.theta_rad.sin_cos();
-    Pose2::new(a.x_m + c * b.x_m - s * b.y_m, a.y_m + s * b.x_m + c * b.y_m, omobot_core::wrap_to_pi(a.theta_rad + b.theta_rad))
-}
-
-/// `a⁻¹ ∘ b`: `b` seen from `a`.
-pub(crate) fn between(a: &Pose2, b: &Pose2) -> Pose2 {
-    let (s, c) = a.theta_rad.sin_cos();
-    let (dx, dy) = (b.x_m - a.x_m, b.y_m - a.y_m);
-    Pose2::new(c * dx + s * dy, -s * dx + c * dy, omobot_core::wrap_to_pi(b.theta_rad - a.theta_rad))
-}
 
 /// Odometry plus scan matching against a map.
 #[derive(Debug)]
@@ -48,7 +35,7 @@ impl Localiser {
     /// Moves the estimate by the odometry's motion since the last odometry pose `T_odom_base`.
     pub fn odometry(&mut self, odom: &Pose2) {
         if let Some(prev) = self.last_odom {
-            self.pose = compose(&self.pose, &between(&prev, odom));
+            self.pose = self.pose.compose(&prev.between(odom));
         }
         self.last_odom = Some(*odom);
     }
@@ -73,7 +60,7 @@ impl Localiser {
     /// `T_map_odom` of the estimate and the last odometry pose (the start pose before any).
     pub fn map_to_odom(&self) -> Pose2 {
         match &self.last_odom {
-            Some(odom) => compose(&self.pose, &between(odom, &Pose2::default())),
+            Some(odom) => self.pose.compose(&odom.inverse()),
             None => self.pose,
         }
     }
@@ -87,8 +74,8 @@ mod tests {
     fn compose_and_between_are_inverse() {
         let a = Pose2::new(1.0, -2.0, 2.5);
         let b = Pose2::new(0.3, 0.4, -2.9);
-        let ab = compose(&a, &b);
-        let back = between(&a, &ab);
+        let ab = a.compose(&b);
+        let back = a.between(&ab);
         assert!((back.x_m - b.x_m).abs() < 1e-12 && (back.y_m - b.y_m).abs() < 1e-12);
         assert!((back.theta_rad - b.theta_rad).abs() < 1e-12);
     }
@@ -103,7 +90,7 @@ mod tests {
         let p = l.pose();
         assert!((p.x_m - (2.0 + 0.5f64.cos())).abs() < 1e-12 && (p.theta_rad - 0.7).abs() < 1e-12);
         // map → odom ∘ odom → base is the estimate.
-        let chain = compose(&l.map_to_odom(), &Pose2::new(1.0, 0.0, 0.2));
+        let chain = l.map_to_odom().compose(&Pose2::new(1.0, 0.0, 0.2));
         assert!((chain.x_m - p.x_m).abs() < 1e-12 && (chain.y_m - p.y_m).abs() < 1e-12);
         let scan = LaserScan { angle_min_rad: 0.0, angle_increment_rad: 0.1, ranges_m: vec![1.0; 8], range_min_m: 0.02, range_max_m: 12.0 };
         assert!(!l.has_map() && !l.scan(&scan));

@@ -38,7 +38,6 @@ use tokio::sync::mpsc;
 use crate::bag::BagWriter;
 use crate::convert;
 use crate::error::RosError;
-use crate::localise::{between, compose};
 use crate::msgs::nav_msgs;
 use crate::node::{FallEvent, RobotPublishers, connect, frames, topics};
 
@@ -281,7 +280,7 @@ impl<B: RobotBackend> RobotBackend for Tap<B> {
         let t_s = self.inner.time_s();
         self.clock.set(t_s);
         // Until the mission reports its estimate after the step: odometry from the last one.
-        let estimate = compose(&self.map_odom, &self.odom);
+        let estimate = self.map_odom.compose(&self.odom);
         self.out.open_step(Item::State { t_s, odom: self.odom, measured, estimate, map_odom: self.map_odom });
         Ok(measured)
     }
@@ -297,7 +296,7 @@ impl<B: RobotBackend> RobotBackend for Tap<B> {
     fn localised(&mut self, t_map_robot: &Pose2) {
         self.inner.localised(t_map_robot);
         // `T_map_odom = T_map_base ∘ T_odom_base⁻¹`.
-        self.map_odom = compose(t_map_robot, &between(&self.odom, &Pose2::default()));
+        self.map_odom = t_map_robot.compose(&self.odom.inverse());
         self.out.release(*t_map_robot, self.map_odom);
     }
 
@@ -755,7 +754,7 @@ mod tests {
         let mut got = std::iter::from_fn(|| rx.try_recv().ok());
         let Some(Item::State { odom, estimate: e, map_odom, .. }) = got.next() else { panic!("a state first") };
         assert_eq!(e, estimate);
-        let chained = compose(&map_odom, &odom);
+        let chained = map_odom.compose(&odom);
         assert!(
             chained.distance_m(&estimate) < 1e-12 && omobot_core::wrap_to_pi(chained.theta_rad - estimate.theta_rad).abs() < 1e-12,
             "{chained:?}"
