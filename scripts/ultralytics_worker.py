@@ -4,12 +4,13 @@
 Loads MODEL (an ONNX pose export) with `ultralytics.YOLO(MODEL, task="pose")` and answers one
 JSON line per request line on stdin:
 
-  {"image": PATH}  ->  {"ms": <predict wall time>, "persons": N, "scores": [...]}
+  {"image": PATH}  ->  {"ms": <predict wall time>, "inference_ms": <its ONNX Runtime run>, "persons": N, "scores": [...]}
   {"quit": true}   ->  exits
 
 The time is `YOLO.predict(PATH, imgsz, conf, iou)` end to end, as a user of Ultralytics would
 call it: reading and decoding the file, letterbox (rect on a dynamic-shape model), ONNX Runtime,
-NMS and scaling back. The first line written is {"ready": true, "ultralytics": VERSION,
+NMS and scaling back. `inference_ms` is the predictor's own timing of the model call
+(`result.speed["inference"]`: the ONNX Runtime session run and its tensor conversions). The first line written is {"ready": true, "ultralytics": VERSION,
 "onnxruntime": VERSION}. Errors are answered as {"error": MESSAGE}; the worker goes on.
 
 Needs a venv with `pip install ultralytics onnxruntime==1.32.0` (not part of CI). Nothing is
@@ -61,7 +62,8 @@ def main() -> int:
             result = model.predict(request["image"], imgsz=args.imgsz, conf=args.conf, iou=args.iou, verbose=False)[0]
             ms = (time.perf_counter() - t0) * 1e3
             scores = [float(s) for s in result.boxes.conf.tolist()] if result.boxes is not None else []
-            out.write(json.dumps({"ms": ms, "persons": len(scores), "scores": scores}) + "\n")
+            inference_ms = (getattr(result, "speed", None) or {}).get("inference")
+            out.write(json.dumps({"ms": ms, "inference_ms": inference_ms, "persons": len(scores), "scores": scores}) + "\n")
         except Exception as e:  # reported to the caller, which counts it
             out.write(json.dumps({"error": f"{type(e).__name__}: {e}"}) + "\n")
         out.flush()

@@ -387,6 +387,13 @@ fn versus(args: &BenchArgs, model: &std::path::Path, python: &std::path::Path) -
             1e3 * report.images.len() as f64 / ultra_total
         );
     }
+    if let Some(share) = report.median_inference_share() {
+        println!(
+            "Ultralytics' own model call (its ONNX Runtime run) is {:.1} % of its time (median per image): the ratio a contender \
+             running the same session on the same input would reach if it spent nothing outside the model",
+            100.0 * share
+        );
+    }
     println!("images where omobot ({}) found a different number of persons than Ultralytics: {person_mismatch}", report.contenders[0]);
     Ok(ExitCode::SUCCESS)
 }

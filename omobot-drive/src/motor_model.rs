@@ -9,8 +9,6 @@
 //! |u| ≥ the dead band (50: the motor board brakes below it) and a speed of the same sign (a
 //! stalled wheel has no finite 1/ω). Commands saturate at |u| = 255.
 
-use faer::Mat;
-use faer::linalg::solvers::SolveLstsq;
 use serde::{Deserialize, Serialize};
 
 use crate::motor_log::MotorLog;
@@ -107,17 +105,18 @@ impl HyperbolaFit {
             ModelForm::Speed => (pwm[..n].iter().map(|u| 1.0 / u).collect(), speed_rad_s[..n].to_vec()),
         };
         // y = p0·x + p1 (paper: b·x + c) or y = p0 + p1·x (speed: b + c·x); solve y = α·x + β.
-        let design = Mat::<f64>::from_fn(n, 2, |i, j| if j == 0 { x[i] } else { 1.0 });
-        let rhs = Mat::<f64>::from_fn(n, 1, |i, _| y[i]);
+        // With one regressor the least-squares solution is the centred one, α = Sxy / Sxx and
+        // β = ȳ − α·x̄; centring first keeps it as well conditioned as a QR of [x, 1].
         let mean_x = x.iter().sum::<f64>() / n as f64;
+        let mean_y = y.iter().sum::<f64>() / n as f64;
         let sxx: f64 = x.iter().map(|v| (v - mean_x).powi(2)).sum();
         if !(sxx.is_finite() && sxx > 1e-15 * (1.0 + mean_x * mean_x)) {
             return None;
         }
-        let sol = design.qr().solve_lstsq(&rhs);
-        let (alpha, beta) = (sol[(0, 0)], sol[(1, 0)]);
+        let sxy: f64 = x.iter().zip(&y).map(|(xi, yi)| (xi - mean_x) * (yi - mean_y)).sum();
+        let alpha = sxy / sxx;
+        let beta = mean_y - alpha * mean_x;
         let rss: f64 = x.iter().zip(&y).map(|(xi, yi)| (yi - alpha * xi - beta).powi(2)).sum();
-        let mean_y = y.iter().sum::<f64>() / n as f64;
         let tss: f64 = y.iter().map(|v| (v - mean_y).powi(2)).sum();
         let sigma2 = if n > 2 { rss / (n - 2) as f64 } else { f64::NAN };
         // (XᵀX)⁻¹ for X = [x, 1]: [[n, −Σx], [−Σx, Σx²]] / (n·Σx² − (Σx)²) = … / (n·Sxx).

@@ -62,8 +62,8 @@ pub use split::{GroupSplit, Part, Selection, Subset};
 pub use standardise::{MIN_FEATURE_STD, Standardiser};
 pub use train_fall::{ExtraUse, FallTraining, FallTrainingError, FallTrainingPlan, PairCounts, ValImages, train_fall_mlp};
 pub use versus::{
-    Contender, ImageTimes, MAX_VERSUS_IMAGES, MAX_VERSUS_ITERATIONS, UltralyticsWorker, VersusError, VersusReport, VersusTiming,
-    compare_with_ultralytics, median_duration,
+    Contender, ImageTimes, MAX_VERSUS_IMAGES, MAX_VERSUS_ITERATIONS, UltralyticsRun, UltralyticsWorker, VersusError, VersusReport,
+    VersusTiming, compare_with_ultralytics, median_duration,
 };
 pub use view_choice::{
     ChoiceAccuracy, ImageViews, STUDIED_CRITERIA, ScorerFit, choice_accuracy, fit_view_scorer, study_views, write_study,

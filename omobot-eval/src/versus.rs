@@ -63,8 +63,21 @@ pub enum VersusError {
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 struct Answer {
     ms: Option<f64>,
+    inference_ms: Option<f64>,
     persons: Option<usize>,
     error: Option<String>,
+}
+
+/// One timed Ultralytics prediction.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct UltralyticsRun {
+    /// `YOLO.predict(path)` end to end.
+    pub total: Duration,
+    /// The predictor's own timing of the model call (ONNX Runtime's run and its tensor
+    /// conversions), when the worker reported it.
+    pub inference: Option<Duration>,
+    /// Persons found.
+    pub persons: usize,
 }
 
 /// The Ultralytics predictor in a child process.
@@ -110,15 +123,17 @@ impl UltralyticsWorker {
         serde_json::from_str(line.trim()).map_err(|e| VersusError::Worker(format!("answered `{}`: {e}", line.trim())))
     }
 
-    /// Ultralytics' predict time on `image` and the persons it found.
-    pub fn predict(&mut self, image: &Path) -> Result<(Duration, usize), VersusError> {
+    /// Ultralytics' predict time on `image`, its model call's share and the persons it found.
+    pub fn predict(&mut self, image: &Path) -> Result<UltralyticsRun, VersusError> {
         let request = serde_json::json!({ "image": image.to_string_lossy() });
         writeln!(self.stdin, "{request}").and_then(|()| self.stdin.flush()).map_err(VersusError::Pipe)?;
         let answer: Answer = self.read_line()?;
         match answer {
-            Answer { ms: Some(ms), persons, .. } if ms.is_finite() && ms >= 0.0 => {
-                Ok((Duration::from_secs_f64(ms / 1e3), persons.unwrap_or(0)))
-            }
+            Answer { ms: Some(ms), inference_ms, persons, .. } if ms.is_finite() && ms >= 0.0 => Ok(UltralyticsRun {
+                total: Duration::from_secs_f64(ms / 1e3),
+                inference: inference_ms.filter(|m| m.is_finite() && (0.0..=ms).contains(m)).map(|m| Duration::from_secs_f64(m / 1e3)),
+                persons: persons.unwrap_or(0),
+            }),
             Answer { error: Some(e), .. } => Err(VersusError::Worker(format!("failed on {}: {e}", image.display()))),
             other => Err(VersusError::Worker(format!("answered {other:?}"))),
         }
@@ -155,6 +170,9 @@ pub struct ImageTimes {
     pub image: PathBuf,
     /// Ultralytics' median, milliseconds.
     pub ultralytics_ms: f64,
+    /// The median of Ultralytics' model call alone (its ONNX Runtime run), milliseconds, when
+    /// the worker reported it.
+    pub ultralytics_inference_ms: Option<f64>,
     /// Each contender's median, milliseconds (in the contenders' order).
     pub omobot_ms: Vec<f64>,
     /// Persons Ultralytics found.
@@ -200,6 +218,14 @@ impl VersusReport {
     pub fn median_ratio(&self, contender: usize, which: impl Fn(&ImageTimes) -> bool) -> f64 {
         median(self.images.iter().filter(|t| which(t)).filter_map(|t| Some(t.omobot_ms.get(contender)? / t.ultralytics_ms)))
     }
+
+    /// The median over the images of Ultralytics' model call over its whole prediction: what a
+    /// contender running the same ONNX Runtime session on the same input would take, as a ratio,
+    /// if it spent nothing outside the model (`None` when the worker reported no model times).
+    pub fn median_inference_share(&self) -> Option<f64> {
+        let shares: Vec<f64> = self.images.iter().filter_map(|t| Some(t.ultralytics_inference_ms? / t.ultralytics_ms)).collect();
+        (!shares.is_empty()).then(|| median(shares))
+    }
 }
 
 /// How [`compare_with_ultralytics`] times.
@@ -238,14 +264,16 @@ pub fn compare_with_ultralytics(
     let mut out = Vec::with_capacity(images.len());
     for image in images {
         let mut ultra = Vec::with_capacity(iterations);
+        let mut ultra_inference = Vec::with_capacity(iterations);
         let mut ours: Vec<Vec<Duration>> = vec![Vec::with_capacity(iterations); contenders.len()];
         let (mut ultra_persons, mut our_persons) = (0usize, vec![0usize; contenders.len()]);
         for round in 0..warmup + iterations {
             std::thread::sleep(pause);
-            let (t, n) = worker.predict(image)?;
-            ultra_persons = n;
+            let run = worker.predict(image)?;
+            ultra_persons = run.persons;
             if round >= warmup {
-                ultra.push(t);
+                ultra.push(run.total);
+                ultra_inference.extend(run.inference);
             }
             for (i, c) in contenders.iter_mut().enumerate() {
                 std::thread::sleep(pause);
@@ -263,6 +291,7 @@ pub fn compare_with_ultralytics(
         out.push(ImageTimes {
             image: image.clone(),
             ultralytics_ms: median_ms(ultra),
+            ultralytics_inference_ms: (!ultra_inference.is_empty()).then(|| median_ms(ultra_inference)),
             omobot_ms: ours.into_iter().map(median_ms).collect(),
             ultralytics_persons: ultra_persons,
             omobot_persons: our_persons,
@@ -283,6 +312,22 @@ mod tests {
         assert_eq!(median([4.0, 1.0, 3.0, 2.0]), 3.0);
         assert_eq!(median([f64::NAN, 1.0]), 1.0);
         assert_eq!(median(std::iter::empty()), 0.0);
+    }
+
+    #[test]
+    fn inference_share_is_the_median_of_the_reported_images() {
+        let times = |total: f64, inference: Option<f64>| ImageTimes {
+            image: PathBuf::from("x.jpg"),
+            ultralytics_ms: total,
+            ultralytics_inference_ms: inference,
+            omobot_ms: vec![total],
+            ultralytics_persons: 0,
+            omobot_persons: vec![0],
+        };
+        let report = |images| VersusReport { versions: String::new(), contenders: vec!["m".into()], images };
+        assert_eq!(report(vec![times(10.0, None)]).median_inference_share(), None);
+        let r = report(vec![times(10.0, Some(8.0)), times(20.0, Some(10.0)), times(40.0, None), times(50.0, Some(45.0))]);
+        assert_eq!(r.median_inference_share(), Some(0.8));
     }
 
     #[test]
