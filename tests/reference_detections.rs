@@ -7,7 +7,7 @@
 
 mod common;
 
-use omobot::vision::{BackendChoice, DetectConfig, PoseEstimator, load_rgb};
+use omobot::vision::{BackendChoice, DetectConfig, PoseEstimator, RuntimeOptions, Spinning, load_rgb};
 use serde::Deserialize;
 
 #[derive(Deserialize)]
@@ -105,4 +105,31 @@ fn the_dynamic_export_gets_the_rect_input() {
     let square = PoseEstimator::load(&root.join("models/yolo11n-pose.onnx"), BackendChoice::OnnxRuntime, DetectConfig::default()).unwrap();
     let g = square.geometry(1280, 720, 640);
     assert_eq!((g.input_width, g.input_height), (640, 640));
+}
+
+/// Every ONNX Runtime spinning mode loads (its session config entries are accepted) and gives the
+/// default mode's detections exactly: spinning changes when threads wait, never what they compute.
+#[test]
+fn every_spinning_mode_gives_the_same_detections() {
+    if !ort_available() {
+        return;
+    }
+    let root = common::root();
+    let img = load_rgb(&root.join("assets/images/bus.jpg")).unwrap();
+    let model = root.join("models/yolo11n-pose-dynamic.onnx");
+    let detect = |spinning: Spinning| {
+        let config = DetectConfig { runtime: RuntimeOptions { spinning, ..Default::default() }, ..DetectConfig::default() };
+        PoseEstimator::load(&model, BackendChoice::OnnxRuntime, config).unwrap().detect(&img).unwrap()
+    };
+    assert_eq!(RuntimeOptions::default().spinning, Spinning::DuringRun);
+    let reference = detect(Spinning::DuringRun);
+    assert_eq!(reference.len(), 4, "bus.jpg has four persons");
+    for spinning in [Spinning::Off, Spinning::Always] {
+        let got = detect(spinning);
+        assert_eq!(got.len(), reference.len(), "{spinning:?}");
+        for (g, r) in got.iter().zip(&reference) {
+            let boxes_agree = g.bbox.to_array().iter().zip(r.bbox.to_array()).all(|(a, b)| (a - b).abs() < 0.01);
+            assert!((g.score - r.score).abs() < 1e-4 && boxes_agree, "{spinning:?}: {g:?} vs {r:?}");
+        }
+    }
 }

@@ -17,10 +17,10 @@ use std::time::{Duration, Instant};
 
 use anyhow::Context;
 use clap::Args;
-use omobot_eval::{Contender, UltralyticsWorker, VersusTiming, compare_with_ultralytics, median_duration};
+use omobot_eval::{Contender, UltralyticsWorker, VersusTiming, compare_with_ultralytics, median_duration, process_cpu_time};
 use omobot_vision::{
     BackendChoice, DetectConfig, FallDetector, FallDetectorBuilder, GraphOptimization, HumanView, LetterboxMode, RotationFallback,
-    RuntimeOptions, ViewPolicy, ViewSearch, load_rgb,
+    RuntimeOptions, Spinning, ViewPolicy, ViewSearch, load_rgb,
 };
 
 use crate::cli_args::RuntimeArgs;
@@ -61,9 +61,14 @@ pub struct BenchArgs {
     #[arg(long, default_value_t = 0)]
     limit: usize,
     /// Also time ONNX Runtime settings (spinning, memory pattern, optimisation level) and the
-    /// square letterbox against the defaults, alternately.
+    /// square letterbox against the defaults, alternately, and the CPU time each takes per frame
+    /// when frames come --frame-gap-ms apart.
     #[arg(long)]
     runtime_variants: bool,
+    /// Idle milliseconds between frames for --runtime-variants' CPU time per frame (a robot's
+    /// camera gives a frame every 100–200 ms).
+    #[arg(long, default_value_t = 100)]
+    frame_gap_ms: u64,
     /// Time Ultralytics' predictor (run by this Python, which needs `ultralytics` installed)
     /// against `omobot detect` on --images, alternately, instead of the stage timings.
     #[arg(long, value_name = "PYTHON")]
@@ -276,15 +281,18 @@ fn runtime_variants(args: &BenchArgs, model: &std::path::Path, img: &image::RgbI
         LetterboxMode::Rect => LetterboxMode::Square,
         LetterboxMode::Square => LetterboxMode::Rect,
     };
-    let variants: Vec<(String, DetectConfig)> = vec![
-        ("as given".into(), base),
-        (format!("spin_wait={}", !base.runtime.spin_wait), with(RuntimeOptions { spin_wait: !base.runtime.spin_wait, ..base.runtime })),
+    let spinning = [Spinning::Off, Spinning::DuringRun, Spinning::Always].into_iter().filter(|s| *s != base.runtime.spinning).map(|s| {
+        (format!("spinning={}", clap::ValueEnum::to_possible_value(&s).map_or_else(String::new, |v| v.get_name().to_string())), s)
+    });
+    let mut variants: Vec<(String, DetectConfig)> = vec![("as given".into(), base)];
+    variants.extend(spinning.map(|(name, s)| (name, with(RuntimeOptions { spinning: s, ..base.runtime }))));
+    variants.extend([
         ("memory_pattern=false".into(), with(RuntimeOptions { memory_pattern: false, ..base.runtime })),
         ("optimization=extended".into(), with(RuntimeOptions { optimization: GraphOptimization::Extended, ..base.runtime })),
         ("optimization=basic".into(), with(RuntimeOptions { optimization: GraphOptimization::Basic, ..base.runtime })),
         ("threads=1".into(), with(RuntimeOptions { threads: 1, ..base.runtime })),
         (format!("letterbox={other_shape:?}").to_lowercase(), DetectConfig { letterbox: other_shape, ..base }),
-    ];
+    ]);
     let mut detectors = variants
         .iter()
         .map(|(name, config)| Ok((name.as_str(), detector_with(model, args, ViewPolicy::Robot, *config)?)))
@@ -292,18 +300,36 @@ fn runtime_variants(args: &BenchArgs, model: &std::path::Path, img: &image::RgbI
     for (_, d) in &mut detectors {
         d.detect(img, None)?;
     }
+    // Frames come --frame-gap-ms apart, as from a camera: a pool that spins after its run is then
+    // asleep again (or still burning a core) when the next variant runs, as on the robot.
+    let gap = Duration::from_millis(args.frame_gap_ms.min(10_000));
     let mut times: Vec<Vec<Duration>> = vec![Vec::new(); detectors.len()];
     for _ in 0..args.iterations.max(1) {
         for ((_, d), t) in detectors.iter_mut().zip(&mut times) {
+            std::thread::sleep(gap);
             let t0 = Instant::now();
             std::hint::black_box(d.detect(img, None)?);
             t.push(t0.elapsed());
         }
     }
     let medians: Vec<f64> = times.into_iter().map(|t| ms(median_duration(t))).collect();
-    println!("runtime variant (1-view pipeline)         ms   ratio to `as given`");
-    for ((name, _), m) in detectors.iter().zip(&medians) {
-        println!("{name:<36} {m:>8.2}   {:.3}", m / medians[0]);
+    // CPU per frame, one variant at a time (the process's CPU clock counts every thread, so
+    // alternating would charge one variant's spinning to the next), after a settling pause.
+    let frames = args.iterations.max(1);
+    let mut cpu_ms = Vec::with_capacity(detectors.len());
+    for (_, d) in &mut detectors {
+        std::thread::sleep(Duration::from_millis(500));
+        let before = process_cpu_time();
+        for _ in 0..frames {
+            std::thread::sleep(gap);
+            std::hint::black_box(d.detect(img, None)?);
+        }
+        cpu_ms.push(before.zip(process_cpu_time()).map(|(b, a)| ms(a.saturating_sub(b)) / frames as f64));
+    }
+    println!("runtime variant (1-view pipeline)         ms   ratio to `as given`   CPU ms per frame, {} ms apart", gap.as_millis());
+    for (((name, _), m), cpu) in detectors.iter().zip(&medians).zip(&cpu_ms) {
+        let cpu = cpu.map_or_else(|| "?".to_string(), |c| format!("{c:.1}"));
+        println!("{name:<36} {m:>8.2}   {:>5.3}                {cpu:>8}", m / medians[0]);
     }
     Ok(())
 }

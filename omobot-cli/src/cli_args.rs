@@ -9,7 +9,7 @@ use clap::Args;
 use omobot_eval::{ClassMap, Dataset, DatasetFormat, GroupSplit, PoseRunSpec};
 use omobot_vision::{
     AimSearch, BackendChoice, ClassifierKind, DecodeParams, DetectConfig, FallDetector, HumanView, LetterboxMode, MAX_VIEWS, Pov,
-    RotationFallback, RuntimeOptions, SearchKind, ViewCriterion, ViewPolicy, ViewSearch,
+    RotationFallback, RuntimeOptions, SearchKind, Spinning, ViewCriterion, ViewPolicy, ViewSearch,
 };
 
 /// How the pose model is fed and run (`detect`, `bench`, `eval-falls`, `train-mlp`).
@@ -22,15 +22,17 @@ pub struct RuntimeArgs {
     /// ONNX Runtime intra-op threads (0 = one per physical core; `eval-falls` runs one per worker).
     #[arg(long, default_value_t = 0)]
     pub threads: usize,
-    /// Let ONNX Runtime's idle threads spin for work between frames (slightly lower latency, a busy core).
-    #[arg(long)]
-    pub spin_wait: bool,
+    /// When ONNX Runtime's idle threads busy-wait for work: `during-run` (between the operators of
+    /// a frame, never after it), `off`, or `always` (ONNX Runtime's default: also for a while after
+    /// every frame, a busy core between frames).
+    #[arg(long, value_enum, default_value = "during-run")]
+    pub spinning: Spinning,
 }
 
 impl RuntimeArgs {
     /// `config` with these settings.
     pub fn apply(&self, config: DetectConfig) -> DetectConfig {
-        let runtime = RuntimeOptions { threads: self.threads, spin_wait: self.spin_wait, ..config.runtime };
+        let runtime = RuntimeOptions { threads: self.threads, spinning: self.spinning, ..config.runtime };
         DetectConfig { letterbox: self.letterbox, runtime, ..config }
     }
 }

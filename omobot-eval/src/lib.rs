@@ -14,6 +14,7 @@
 //! - [`compare_with_ultralytics`]: omobot and Ultralytics timed alternately on the same images.
 
 mod coco;
+mod cpu_time;
 mod dataset;
 mod evaluate;
 mod low_view;
@@ -35,6 +36,7 @@ mod versus;
 mod view_choice;
 
 pub use coco::{CocoError, GtImage, GtKeypoint, GtPerson, parse_coco};
+pub use cpu_time::process_cpu_time;
 pub use dataset::{
     ClassMap, Dataset, DatasetError, DatasetFormat, DatasetProblem, LabelledBox, Sample, detect_format, label_from_file_name, parse_label,
     parse_yolo_labels,

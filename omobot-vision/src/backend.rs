@@ -55,17 +55,16 @@ impl std::str::FromStr for BackendChoice {
 
 /// How ONNX Runtime runs a session (tract ignores it).
 ///
-/// The defaults are what measured best for a robot on a battery (`omobot bench --spin-wait`,
-/// `--no-memory-pattern`, `--optimization` compare them in one run): every graph optimisation,
-/// ONNX Runtime's own thread count (one intra-op thread per physical core), and no busy-spinning
-/// of idle pool threads, which otherwise burn a core for a while after every frame.
+/// The defaults are what measured best for a robot on a battery (`omobot bench --runtime-variants`
+/// compares each against them in one run, latency and CPU time per frame): every graph
+/// optimisation, ONNX Runtime's own thread count (one intra-op thread per physical core), and
+/// pool threads that spin for work only while a frame runs ([`Spinning::DuringRun`]).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct RuntimeOptions {
     /// Intra-op threads (0 = ONNX Runtime's default: the physical cores).
     pub threads: usize,
-    /// Let idle pool threads spin waiting for work (lower latency between back-to-back runs, a
-    /// busy core in between).
-    pub spin_wait: bool,
+    /// When idle pool threads busy-wait for work.
+    pub spinning: Spinning,
     /// ONNX Runtime's memory-pattern planning (pre-plans one arena layout per input shape).
     pub memory_pattern: bool,
     /// Graph optimisation level.
@@ -74,7 +73,32 @@ pub struct RuntimeOptions {
 
 impl Default for RuntimeOptions {
     fn default() -> Self {
-        Self { threads: 0, spin_wait: false, memory_pattern: true, optimization: GraphOptimization::All }
+        Self { threads: 0, spinning: Spinning::DuringRun, memory_pattern: true, optimization: GraphOptimization::All }
+    }
+}
+
+/// When ONNX Runtime's pool threads busy-wait for work instead of sleeping.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
+pub enum Spinning {
+    /// Never: a thread that runs out of work sleeps, also between the operators of one frame.
+    Off,
+    /// Between the operators of a frame, and not a moment after the frame's run returns
+    /// (`session.force_spinning_stop`): the latency of spinning without a busy core between frames.
+    #[default]
+    DuringRun,
+    /// ONNX Runtime's own default: threads also keep spinning for a while after every run.
+    Always,
+}
+
+impl Spinning {
+    /// The session config entries for this mode: (`allow_spinning`, `force_spinning_stop`).
+    fn config_values(self) -> (&'static str, &'static str) {
+        match self {
+            Self::Off => ("0", "0"),
+            Self::DuringRun => ("1", "1"),
+            Self::Always => ("1", "0"),
+        }
     }
 }
 
@@ -186,12 +210,13 @@ mod ort_backend {
                 GraphOptimization::Extended => GraphOptimizationLevel::Level2,
                 GraphOptimization::All => GraphOptimizationLevel::All,
             };
-            let spin = if runtime.spin_wait { "1" } else { "0" };
+            let (spin, stop_after_run) = runtime.spinning.config_values();
             let mut builder = Session::builder(env).map_err(err)?;
             builder = builder.with_optimization_level(level).map_err(|e| err(e.into()))?;
             builder = builder.with_memory_pattern(runtime.memory_pattern).map_err(|e| err(e.into()))?;
             builder = builder.with_config_entry("session.intra_op.allow_spinning", spin).map_err(|e| err(e.into()))?;
             builder = builder.with_config_entry("session.inter_op.allow_spinning", spin).map_err(|e| err(e.into()))?;
+            builder = builder.with_config_entry("session.force_spinning_stop", stop_after_run).map_err(|e| err(e.into()))?;
             if runtime.threads > 0 {
                 builder = builder.with_intra_threads(runtime.threads).map_err(|e| err(e.into()))?;
             }

@@ -27,7 +27,7 @@ mod track;
 mod view_scorer;
 
 pub use annotate::{FONT_BYTES, annotate, png_bytes, save_png};
-pub use backend::{BackendChoice, GraphOptimization, InputSpec, MAX_MODEL_BYTES, PoseModel, RuntimeOptions, load_model};
+pub use backend::{BackendChoice, GraphOptimization, InputSpec, MAX_MODEL_BYTES, PoseModel, RuntimeOptions, Spinning, load_model};
 pub use decode::{DecodeParams, decode_predictions, nms};
 pub use detector::{
     AimSearch, ClassifierKind, FallDetector, FallDetectorBuilder, FrameDetection, FramePoses, HumanView, MAX_VIEWS, Pov, ViewPolicy,
