@@ -17,7 +17,9 @@ use std::time::{Duration, Instant};
 
 use anyhow::Context;
 use clap::Args;
-use omobot_eval::{Contender, UltralyticsWorker, VersusTiming, compare_with_ultralytics, median_duration, process_cpu_time};
+use omobot_eval::{
+    Contender, MAX_FRAME_GAP, UltralyticsWorker, VersusTiming, compare_with_ultralytics, median_duration, time_runtime_variants,
+};
 use omobot_vision::{
     BackendChoice, DetectConfig, FallDetector, FallDetectorBuilder, GraphOptimization, HumanView, LetterboxMode, RotationFallback,
     RuntimeOptions, Spinning, ViewPolicy, ViewSearch, load_rgb,
@@ -293,43 +295,18 @@ fn runtime_variants(args: &BenchArgs, model: &std::path::Path, img: &image::RgbI
         ("threads=1".into(), with(RuntimeOptions { threads: 1, ..base.runtime })),
         (format!("letterbox={other_shape:?}").to_lowercase(), DetectConfig { letterbox: other_shape, ..base }),
     ]);
-    let mut detectors = variants
-        .iter()
-        .map(|(name, config)| Ok((name.as_str(), detector_with(model, args, ViewPolicy::Robot, *config)?)))
-        .collect::<anyhow::Result<Vec<_>>>()?;
-    for (_, d) in &mut detectors {
-        d.detect(img, None)?;
-    }
-    // Frames come --frame-gap-ms apart, as from a camera: a pool that spins after its run is then
-    // asleep again (or still burning a core) when the next variant runs, as on the robot.
-    let gap = Duration::from_millis(args.frame_gap_ms.min(10_000));
-    let mut times: Vec<Vec<Duration>> = vec![Vec::new(); detectors.len()];
-    for _ in 0..args.iterations.max(1) {
-        for ((_, d), t) in detectors.iter_mut().zip(&mut times) {
-            std::thread::sleep(gap);
-            let t0 = Instant::now();
-            std::hint::black_box(d.detect(img, None)?);
-            t.push(t0.elapsed());
-        }
-    }
-    let medians: Vec<f64> = times.into_iter().map(|t| ms(median_duration(t))).collect();
-    // CPU per frame, one variant at a time (the process's CPU clock counts every thread, so
-    // alternating would charge one variant's spinning to the next), after a settling pause.
-    let frames = args.iterations.max(1);
-    let mut cpu_ms = Vec::with_capacity(detectors.len());
-    for (_, d) in &mut detectors {
-        std::thread::sleep(Duration::from_millis(500));
-        let before = process_cpu_time();
-        for _ in 0..frames {
-            std::thread::sleep(gap);
-            std::hint::black_box(d.detect(img, None)?);
-        }
-        cpu_ms.push(before.zip(process_cpu_time()).map(|(b, a)| ms(a.saturating_sub(b)) / frames as f64));
-    }
-    println!("runtime variant (1-view pipeline)         ms   ratio to `as given`   CPU ms per frame, {} ms apart", gap.as_millis());
-    for (((name, _), m), cpu) in detectors.iter().zip(&medians).zip(&cpu_ms) {
-        let cpu = cpu.map_or_else(|| "?".to_string(), |c| format!("{c:.1}"));
-        println!("{name:<36} {m:>8.2}   {:>5.3}                {cpu:>8}", m / medians[0]);
+    let mut detectors =
+        variants.iter().map(|(_, config)| detector_with(model, args, ViewPolicy::Robot, *config)).collect::<anyhow::Result<Vec<_>>>()?;
+    let gap = Duration::from_millis(args.frame_gap_ms);
+    let times = time_runtime_variants(&mut detectors, img, args.iterations, gap)?;
+    let base_ms = times.first().map_or(1.0, |t| ms(t.median));
+    println!(
+        "runtime variant (1-view pipeline)         ms   ratio to `as given`   CPU ms per frame, {} ms apart",
+        gap.min(MAX_FRAME_GAP).as_millis()
+    );
+    for ((name, _), t) in variants.iter().zip(&times) {
+        let cpu = t.cpu_per_frame.map_or_else(|| "?".to_string(), |c| format!("{:.1}", ms(c)));
+        println!("{name:<36} {:>8.2}   {:>5.3}                {cpu:>8}", ms(t.median), ms(t.median) / base_ms);
     }
     Ok(())
 }

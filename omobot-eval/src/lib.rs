@@ -29,6 +29,7 @@ mod poses;
 mod progress;
 mod report;
 mod robustness;
+mod runtime_variants;
 mod split;
 mod standardise;
 mod train_fall;
@@ -60,6 +61,7 @@ pub use poses::{ImagePose, PoseRunSpec, model_name, policy_label, run_poses, wor
 pub use progress::{NoProgress, Progress};
 pub use report::{DatasetSummary, EvalReport, GroupMetrics, ImageError, ReportError, VariantResult, write_csv};
 pub use robustness::{MAX_PITCH_DEG, PitchRow, RobustnessError, RobustnessPlan, RobustnessResult, run_robustness};
+pub use runtime_variants::{MAX_FRAME_GAP, MAX_VARIANT_FRAMES, VariantTime, time_runtime_variants};
 pub use split::{GroupSplit, Part, Selection, Subset};
 pub use standardise::{MIN_FEATURE_STD, Standardiser};
 pub use train_fall::{ExtraUse, FallTraining, FallTrainingError, FallTrainingPlan, PairCounts, ValImages, train_fall_mlp};

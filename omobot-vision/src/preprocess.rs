@@ -98,51 +98,45 @@ fn centred_pad(input: u32, resized: u32) -> u32 {
     (f64::from(input.saturating_sub(resized)) / 2.0 - 0.1).round().max(0.0) as u32
 }
 
+/// Bilinear sample at (x, y) whose 2 × 2 neighbourhood lies inside the image (`x0 + 1 < width`,
+/// `y0 + 1 < height` for the floors x0, y0 ≥ 0): the two rows' pixel pairs are sliced once.
 #[inline]
-fn sample_clamped(src: &RgbImage, x: f32, y: f32) -> [f32; 3] {
-    let (w, h) = (src.width() as i64, src.height() as i64);
-    let x = x.clamp(0.0, (w - 1) as f32);
-    let y = y.clamp(0.0, (h - 1) as f32);
-    let x0 = x.floor() as i64;
-    let y0 = y.floor() as i64;
-    let x1 = (x0 + 1).min(w - 1);
-    let y1 = (y0 + 1).min(h - 1);
-    let fx = x - x0 as f32;
-    let fy = y - y0 as f32;
+fn sample_inside(src: &RgbImage, x0: usize, y0: usize, fx: f32, fy: f32) -> [f32; 3] {
+    let stride = src.width() as usize * 3;
+    let top = y0 * stride + x0 * 3;
     let raw = src.as_raw();
-    let idx = |xx: i64, yy: i64| ((yy * w + xx) * 3) as usize;
-    let (a, b, c, d) = (idx(x0, y0), idx(x1, y0), idx(x0, y1), idx(x1, y1));
-    let mut out = [0.0f32; 3];
-    for (ch, o) in out.iter_mut().enumerate() {
-        let top = f32::from(raw[a + ch]) * (1.0 - fx) + f32::from(raw[b + ch]) * fx;
-        let bottom = f32::from(raw[c + ch]) * (1.0 - fx) + f32::from(raw[d + ch]) * fx;
-        *o = top * (1.0 - fy) + bottom * fy;
-    }
-    out
+    let (Some(t), Some(b)) = (raw.get(top..top + 6), raw.get(top + stride..top + stride + 6)) else {
+        return [f32::from(PAD_VALUE); 3];
+    };
+    [0, 1, 2].map(|ch| lerp2(t[ch], t[ch + 3], b[ch], b[ch + 3], fx, fy))
 }
 
+/// Bilinear interpolation of four 8-bit samples (top left, top right, bottom left, bottom right),
+/// in the same order of operations as the plain letterbox's separable resize.
+#[inline]
+fn lerp2(tl: u8, tr: u8, bl: u8, br: u8, fx: f32, fy: f32) -> f32 {
+    let (tl, tr, bl, br) = (f32::from(tl), f32::from(tr), f32::from(bl), f32::from(br));
+    let top = tl + fx * (tr - tl);
+    let bottom = bl + fx * (br - bl);
+    top + fy * (bottom - top)
+}
+
+/// Bilinear sample at (x, y), padding (114) outside the image.
 #[inline]
 fn sample_bordered(src: &RgbImage, x: f32, y: f32) -> [f32; 3] {
     let (w, h) = (src.width() as i64, src.height() as i64);
     let x0 = x.floor() as i64;
     let y0 = y.floor() as i64;
-    if x0 >= 0 && y0 >= 0 && x0 + 1 < w && y0 + 1 < h {
-        return sample_clamped(src, x, y);
-    }
     let fx = x - x0 as f32;
     let fy = y - y0 as f32;
-    let pad = f32::from(PAD_VALUE);
-    let raw = src.as_raw();
-    let px = |xx: i64, yy: i64, ch: usize| -> f32 {
-        if xx >= 0 && yy >= 0 && xx < w && yy < h { f32::from(raw[((yy * w + xx) * 3) as usize + ch]) } else { pad }
-    };
-    let mut out = [0.0f32; 3];
-    for (ch, o) in out.iter_mut().enumerate() {
-        let top = px(x0, y0, ch) * (1.0 - fx) + px(x0 + 1, y0, ch) * fx;
-        let bottom = px(x0, y0 + 1, ch) * (1.0 - fx) + px(x0 + 1, y0 + 1, ch) * fx;
-        *o = top * (1.0 - fy) + bottom * fy;
+    if x0 >= 0 && y0 >= 0 && x0 + 1 < w && y0 + 1 < h {
+        return sample_inside(src, x0 as usize, y0 as usize, fx, fy);
     }
-    out
+    let raw = src.as_raw();
+    let px = |xx: i64, yy: i64, ch: usize| -> u8 {
+        if xx >= 0 && yy >= 0 && xx < w && yy < h { raw[((yy * w + xx) * 3) as usize + ch] } else { PAD_VALUE }
+    };
+    [0, 1, 2].map(|ch| lerp2(px(x0, y0, ch), px(x0 + 1, y0, ch), px(x0, y0 + 1, ch), px(x0 + 1, y0 + 1, ch), fx, fy))
 }
 
 /// Fills one image's slot of a model input tensor (`3 × input_height × input_width`, CHW, RGB,
@@ -357,6 +351,8 @@ impl Band<'_> {
             let (ro, go, bo) = (&mut r[out..out + cols.len()], &mut g[out..out + cols.len()], &mut b[out..out + cols.len()]);
             for (i, &(x0, x1, fx)) in cols.iter().enumerate() {
                 let (a, c) = (x0 * 3, x1 * 3);
+                // Written out rather than through `lerp2`: this loop vectorises as it is (the
+                // letterbox took 55 % longer through the helper on bus.jpg).
                 let mut px = [0.0f32; 3];
                 for (ch, p) in px.iter_mut().enumerate() {
                     let top = f32::from(row0[a + ch]) + fx * (f32::from(row0[c + ch]) - f32::from(row0[a + ch]));
