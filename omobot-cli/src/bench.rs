@@ -16,7 +16,7 @@ use std::process::ExitCode;
 use std::time::{Duration, Instant};
 
 use anyhow::Context;
-use clap::Args;
+use clap::{Args, ValueEnum};
 use omobot_eval::{
     Contender, MAX_FRAME_GAP, UltralyticsWorker, VersusTiming, compare_with_ultralytics, median_duration, time_runtime_variants,
 };
@@ -68,8 +68,8 @@ pub struct BenchArgs {
     #[arg(long)]
     runtime_variants: bool,
     /// Idle milliseconds between frames for --runtime-variants' CPU time per frame (a robot's
-    /// camera gives a frame every 100–200 ms).
-    #[arg(long, default_value_t = 100)]
+    /// camera gives a frame every 100–200 ms; at most 10 000).
+    #[arg(long, default_value_t = 100, value_parser = clap::value_parser!(u64).range(0..=MAX_FRAME_GAP.as_millis() as u64))]
     frame_gap_ms: u64,
     /// Time Ultralytics' predictor (run by this Python, which needs `ultralytics` installed)
     /// against `omobot detect` on --images, alternately, instead of the stage timings.
@@ -283,9 +283,11 @@ fn runtime_variants(args: &BenchArgs, model: &std::path::Path, img: &image::RgbI
         LetterboxMode::Rect => LetterboxMode::Square,
         LetterboxMode::Square => LetterboxMode::Rect,
     };
-    let spinning = [Spinning::Off, Spinning::DuringRun, Spinning::Always].into_iter().filter(|s| *s != base.runtime.spinning).map(|s| {
-        (format!("spinning={}", clap::ValueEnum::to_possible_value(&s).map_or_else(String::new, |v| v.get_name().to_string())), s)
-    });
+    let spinning = Spinning::value_variants()
+        .iter()
+        .copied()
+        .filter(|s| *s != base.runtime.spinning)
+        .map(|s| (format!("spinning={}", s.to_possible_value().map_or_else(String::new, |v| v.get_name().to_string())), s));
     let mut variants: Vec<(String, DetectConfig)> = vec![("as given".into(), base)];
     variants.extend(spinning.map(|(name, s)| (name, with(RuntimeOptions { spinning: s, ..base.runtime }))));
     variants.extend([
@@ -300,10 +302,7 @@ fn runtime_variants(args: &BenchArgs, model: &std::path::Path, img: &image::RgbI
     let gap = Duration::from_millis(args.frame_gap_ms);
     let times = time_runtime_variants(&mut detectors, img, args.iterations, gap)?;
     let base_ms = times.first().map_or(1.0, |t| ms(t.median));
-    println!(
-        "runtime variant (1-view pipeline)         ms   ratio to `as given`   CPU ms per frame, {} ms apart",
-        gap.min(MAX_FRAME_GAP).as_millis()
-    );
+    println!("runtime variant (1-view pipeline)         ms   ratio to `as given`   CPU ms per frame, {} ms apart", gap.as_millis());
     for ((name, _), t) in variants.iter().zip(&times) {
         let cpu = t.cpu_per_frame.map_or_else(|| "?".to_string(), |c| format!("{:.1}", ms(c)));
         println!("{name:<36} {:>8.2}   {:>5.3}                {cpu:>8}", ms(t.median), ms(t.median) / base_ms);

@@ -204,8 +204,6 @@ pub struct SimBackend {
     pub photos_shown: Vec<(f64, String)>,
     faults: Faults,
     scene: Option<Box<dyn SceneCamera>>,
-    /// The dock's box and the true dock pose `T_map_dock` it stands at.
-    dock_body: Option<(DockBody, Pose2)>,
 }
 
 fn ray_circle(o: (f64, f64), d: (f64, f64), c: (f64, f64, f64)) -> Option<f64> {
@@ -237,7 +235,7 @@ impl SimBackend {
             }
         }
         let setup = BackendError::Noise;
-        let mut sim = Self {
+        Ok(Self {
             encoder_noise: Normal::new(0.0, 0.01).map_err(setup)?,
             lidar_noise: Normal::new(0.0, config.lidar_noise_m.abs()).map_err(setup)?,
             photo_cache: std::collections::HashMap::new(),
@@ -258,11 +256,8 @@ impl SimBackend {
             trajectory: vec![(0.0, config.start.x_m, config.start.y_m, config.start.theta_rad)],
             photos_shown: Vec::new(),
             scene: None,
-            dock_body: None,
             config,
-        };
-        sim.set_dock_body(sim.config.dock_body);
-        Ok(sim)
+        })
     }
 
     /// The true pose `T_map_robot`.
@@ -285,7 +280,6 @@ impl SimBackend {
     /// world's landmarks): the LiDAR sees it and the body collides with it from now on.
     pub fn set_dock_body(&mut self, body: Option<DockBody>) {
         self.config.dock_body = body;
-        self.dock_body = body.zip(self.world.landmarks.dock.map(|q| q.pose()));
     }
 
     /// [`SimBackend::set_dock_body`] as a builder.
@@ -296,7 +290,12 @@ impl SimBackend {
 
     /// The dock's box, when the dock is a physical object ([`SimBackend::set_dock_body`]).
     pub fn dock_body(&self) -> Option<&DockBody> {
-        self.dock_body.as_ref().map(|(b, _)| b)
+        self.config.dock_body.as_ref().filter(|_| self.world.landmarks.dock.is_some())
+    }
+
+    /// The dock's box and the true dock pose `T_map_dock` it stands at, when there is one.
+    fn placed_dock_body(&self) -> Option<(DockBody, Pose2)> {
+        self.config.dock_body.zip(self.world.landmarks.dock.map(|q| q.pose()))
     }
 
     /// The camera's model (its calibration or nominal field of view).
@@ -400,9 +399,9 @@ impl SimBackend {
 
     /// Whether the body at `p` overlaps the dock's box (when there is one).
     fn touches_dock(&self, p: &Pose2) -> bool {
-        self.dock_body.as_ref().is_some_and(|(body, dock)| match &self.config.footprint {
-            Some(f) => body.overlaps_footprint(dock, f, p),
-            None => body.overlaps_disc(dock, (p.x_m, p.y_m), self.config.body_radius_m),
+        self.placed_dock_body().is_some_and(|(body, dock)| match &self.config.footprint {
+            Some(f) => body.overlaps_footprint(&dock, f, p),
+            None => body.overlaps_disc(&dock, (p.x_m, p.y_m), self.config.body_radius_m),
         })
     }
 
@@ -446,8 +445,8 @@ impl SimBackend {
                     hit = hit.min(tp);
                 }
             }
-            if let Some((body, dock)) = &self.dock_body
-                && let Some(tb) = body.ray_m(dock, o, angle)
+            if let Some((body, dock)) = self.placed_dock_body()
+                && let Some(tb) = body.ray_m(&dock, o, angle)
             {
                 hit = hit.min(tb);
             }
